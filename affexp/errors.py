@@ -1,0 +1,32 @@
+"""Errors a user can act on.
+
+Every error affexp raises on purpose derives from :class:`AffexpError`; the command line
+prints ``affexp: error: <message>`` on one line and exits with status 2 instead of a
+traceback. Messages name the thing that is wrong and what to do about it.
+"""
+
+from __future__ import annotations
+
+
+class AffexpError(Exception):
+    """Base class of errors whose message alone tells the user what to fix."""
+
+
+class ConfigError(AffexpError):
+    """A configuration value is missing, of the wrong type or out of range."""
+
+
+class UnknownComponentError(ConfigError):
+    """A config selects a component name that no installed plugin provides."""
+
+
+class DataError(AffexpError):
+    """A stored dataset, model or results file is missing, truncated or altered."""
+
+
+class PhysicsError(AffexpError):
+    """The simulation became unstable (NaN, exploding velocity, object left the world)."""
+
+
+class MissingExtraError(AffexpError):
+    """An optional dependency is needed for the selected feature but not installed."""

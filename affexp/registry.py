@@ -1,0 +1,141 @@
+"""Components by name, from Python entry points.
+
+Built-in components are registered in affexp's own ``pyproject.toml`` through the very
+same entry-point groups a third-party plugin uses, so there is one path for both. A plugin
+is imported only when a config selects it. An unknown name fails with a one-line error
+listing the names that are available; a broken plugin that nobody selected is ignored
+until asked for (``affexp plugins`` shows it as broken).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
+from importlib import metadata
+from typing import Any
+
+from affexp.errors import ConfigError, UnknownComponentError
+
+#: Hydra config group -> entry-point group.
+GROUPS: dict[str, str] = {
+    "simulator": "affexp.simulators",
+    "features": "affexp.feature_extractors",
+    "clusterer": "affexp.clusterers",
+    "classifier": "affexp.classifiers",
+    "planner": "affexp.search_strategies",
+}
+
+#: Entry points whose value is a package holding Hydra config files (``pkg://`` path).
+CONFIG_GROUP = "affexp.hydra_conf"
+
+
+@dataclass(frozen=True)
+class PluginInfo:
+    group: str
+    name: str
+    value: str
+    distribution: str
+    version: str
+
+
+def _entry_points(ep_group: str) -> dict[str, metadata.EntryPoint]:
+    found: dict[str, metadata.EntryPoint] = {}
+    for ep in metadata.entry_points(group=ep_group):
+        if ep.name in found and found[ep.name].value != ep.value:
+            warnings.warn(
+                f"two plugins register {ep_group} name {ep.name!r} ({found[ep.name].value} and {ep.value}); "
+                f"using the first", stacklevel=2,
+            )
+            continue
+        found.setdefault(ep.name, ep)
+    return found
+
+
+def _ep_group(group: str) -> str:
+    if group in GROUPS:
+        return GROUPS[group]
+    if group in GROUPS.values():
+        return group
+    raise ConfigError(f"unknown component group {group!r}; groups are: {', '.join(GROUPS)}")
+
+
+def available(group: str) -> list[str]:
+    """Sorted names registered in ``group`` (a Hydra group name such as ``clusterer``)."""
+    return sorted(_entry_points(_ep_group(group)))
+
+
+def load(group: str, name: str) -> Any:
+    """The class or factory registered as ``name`` in ``group``, imported now."""
+    eps = _entry_points(_ep_group(group))
+    if name not in eps:
+        raise UnknownComponentError(
+            f"unknown {group} {name!r}; available: {', '.join(sorted(eps)) or '(none installed)'}"
+        )
+    try:
+        return eps[name].load()
+    except Exception as exc:  # a plugin's own import error, reported as the user's next step
+        raise UnknownComponentError(
+            f"{group} {name!r} is registered as {eps[name].value} but cannot be imported "
+            f"({type(exc).__name__}: {exc}); reinstall the plugin that provides it"
+        ) from exc
+
+
+def params_of(cfg: Mapping[str, Any] | Any) -> tuple[str, dict[str, Any]]:
+    """Split a component config node into its name and its keyword arguments."""
+    try:
+        from omegaconf import DictConfig, OmegaConf
+
+        if isinstance(cfg, DictConfig):
+            cfg = OmegaConf.to_container(cfg, resolve=True)
+    except ImportError:  # pragma: no cover - omegaconf comes with hydra-core
+        pass
+    if isinstance(cfg, str):
+        return cfg, {}
+    if not isinstance(cfg, Mapping) or "name" not in cfg:
+        raise ConfigError(f"a component config needs a 'name' key, got {cfg!r}")
+    if "_target_" in cfg:
+        raise ConfigError("components are selected by registered 'name', not by '_target_' import paths")
+    params = {k: v for k, v in cfg.items() if k != "name"}
+    return str(cfg["name"]), params
+
+
+def build(group: str, cfg: Mapping[str, Any] | str, **runtime: Any) -> Any:
+    """Build the component a config node selects: ``registered(**params, **runtime)``.
+
+    A keyword the component does not take is a one-line config error naming the key.
+    """
+    name, params = params_of(cfg)
+    factory = load(group, name)
+    try:
+        return factory(**params, **runtime)
+    except TypeError as exc:
+        msg = str(exc)
+        if "unexpected keyword argument" in msg or "got an unexpected" in msg:
+            key = msg.split("argument")[-1].strip(" '\"")
+            raise ConfigError(f"{group} {name!r} has no parameter {key!r}; remove it from {group}/{name}.yaml or the overrides") from None
+        raise
+
+
+def describe() -> list[PluginInfo]:
+    """Every registered component with the distribution that provides it."""
+    rows = []
+    for group, ep_group in {**GROUPS, "conf": CONFIG_GROUP}.items():
+        for name, ep in sorted(_entry_points(ep_group).items()):
+            dist = getattr(ep, "dist", None)
+            rows.append(PluginInfo(group, name, ep.value, dist.name if dist else "?", dist.version if dist else "?"))
+    return rows
+
+
+def check_importable(info: PluginInfo) -> str:
+    """'' if the entry point imports, else a short reason."""
+    ep_group = CONFIG_GROUP if info.group == "conf" else GROUPS[info.group]
+    ep = _entry_points(ep_group)[info.name]
+    try:
+        if info.group == "conf":
+            __import__(ep.value.split(":")[0])
+        else:
+            ep.load()
+    except Exception as exc:  # noqa: BLE001 - reported, never raised
+        return f"{type(exc).__name__}: {exc}"
+    return ""

@@ -1,0 +1,43 @@
+# affexp main config. Every extension point is a config group whose option file name is
+# the component's registered entry-point name (clusterer=kmeans -> conf/clusterer/kmeans.yaml
+# with `name: kmeans`). Stage settings are plain nodes below; experiment/ and debug/ files
+# override them for a whole study or a tiny fast variant.
+defaults:
+  - simulator: dart
+  - features: range_grid
+  - clusterer: kmeans
+  - classifier: svm
+  - planner: bfs
+  - goal: advance
+  - collect: default
+  - learn: default
+  - execute: default
+  - experiment: null
+  - debug: null
+  - _self_
+
+# One seed drives DART, numpy and scikit-learn (every stage derives its own streams from it).
+seed: 0
+
+# Stages to run, in order. A stage whose output for the same config already exists under
+# cache_dir is loaded instead of recomputed (keyed by the hash of the config it depends on).
+stages: [collect, learn, plan, execute]
+cache_dir: ${oc.env:AFFEXP_CACHE,${hydra:runtime.cwd}/runs/cache}
+
+tracking:
+  # null -> $MLFLOW_TRACKING_URI if set, else sqlite:///<cwd>/runs/mlflow.db (embedded, no server).
+  uri: null
+  experiment: affexp
+
+recording:
+  # One rerun .rrd per job in its output directory, attached to the MLflow run.
+  enabled: true
+
+hydra:
+  run:
+    dir: runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false
