@@ -1,0 +1,86 @@
+"""The Hydra app: a thin ``@hydra.main`` around :func:`run`, which tests call directly.
+
+One job = one MLflow run (resolved config as flattened params, overrides and git commit
+as tags, ``.hydra/`` as an artifact) and one rerun recording (``recording.rrd`` in the
+job's output directory, attached to the run). A job that fails ends its run as FAILED.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from affexp.errors import AffexpError
+from affexp.recording import Recorder
+from affexp.tracking import Tracker, default_tracking_uri
+
+
+def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = None,
+        parent_run_id: str | None = None) -> dict[str, Any]:
+    """Run the configured stages; returns the metrics of every stage."""
+    from affexp.pipeline import run_stages, validate_config
+
+    output_dir = Path(output_dir)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    validate_config(cfg)
+    uri = cfg.tracking.uri or default_tracking_uri()
+    tags = {"overrides": " ".join(overrides or []) or "(defaults)", "git_commit": _git_commit(),
+            "output_dir": str(output_dir)}
+    for group in ("simulator", "features", "clusterer", "classifier", "planner", "goal"):
+        tags[group] = str(cfg[group].get("name", ""))
+    tracker = Tracker.start(uri, cfg.tracking.experiment, run_name=output_dir.name, tags=tags,
+                            parent_run_id=parent_run_id)
+    recorder = Recorder.disabled()
+    status = "FAILED"
+    try:
+        tracker.log_params(OmegaConf.to_container(cfg, resolve=True))
+        hydra_dir = output_dir / ".hydra"
+        if hydra_dir.is_dir():
+            tracker.log_artifact(hydra_dir, "hydra")
+        if cfg.recording.enabled:
+            recorder = Recorder.to_file(output_dir / "recording.rrd", recording_id=tracker.run_id or output_dir.name)
+        metrics = run_stages(cfg, output_dir, tracker=tracker, recorder=recorder)
+        status = "FINISHED"
+        return {"run_id": tracker.run_id, "tracking_uri": uri, "output_dir": str(output_dir), **metrics}
+    finally:
+        recorder.flush()
+        if recorder.path is not None and recorder.path.exists():
+            tracker.log_artifact(recorder.path, "rerun")
+        tracker.end(status)
+
+
+def _git_commit() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+@hydra.main(version_base="1.3", config_path="pkg://affexp.conf", config_name="config")
+def hydra_entry(cfg: DictConfig) -> dict[str, Any]:
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    multirun = hc.mode == RunMode.MULTIRUN
+    try:
+        from affexp.sweeps import parent_run_id
+
+        parent = parent_run_id() if multirun else None
+        result = run(cfg, hc.runtime.output_dir, list(hc.overrides.task), parent_run_id=parent)
+    except AffexpError as exc:
+        if multirun:  # Hydra marks this job FAILED and runs the others
+            raise
+        print(f"affexp: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    from affexp.pipeline import print_summary
+
+    print_summary(result)
+    return result

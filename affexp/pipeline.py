@@ -1,0 +1,130 @@
+"""collect -> learn -> plan -> execute, as the app runs them.
+
+Each stage's output lives in ``<cache_dir>/<stage>/<hash of the config it depends on>``,
+so a later job with the same upstream config reuses it (``inputs.dataset`` /
+``inputs.model`` name an explicit earlier output instead). This module only wires stages
+together; each stage is a plain function in :mod:`affexp.stages`.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from affexp.errors import ConfigError
+from affexp.recording import Recorder
+from affexp.stages.cache import stage_dir, stage_lock
+from affexp.tracking import Tracker
+
+STAGES = ("collect", "learn", "plan", "execute")
+
+
+def validate_config(cfg: DictConfig) -> None:
+    """Range checks the components do not do themselves; one-line ConfigError each."""
+    unknown = [s for s in cfg.stages if s not in STAGES]
+    if unknown:
+        raise ConfigError(f"unknown stage(s) {unknown} in stages; choose from {list(STAGES)}")
+    if not isinstance(cfg.seed, int) or cfg.seed < 0:
+        raise ConfigError(f"seed must be a non-negative integer, got {cfg.seed!r}")
+    for key in ("n_clusters", "n_components"):
+        k = cfg.clusterer.get(key)
+        if k is not None and (not isinstance(k, int) or k < 1):
+            raise ConfigError(f"clusterer.{key} must be a positive integer, got {k!r}")
+    depth = cfg.planner.get("max_depth")
+    if depth is not None and (not isinstance(depth, int) or depth < 1):
+        raise ConfigError(f"planner.max_depth must be an integer >= 1, got {depth!r}")
+    settings = cfg.collect.get("settings")
+    if settings is not None and (not isinstance(settings, int) or settings < 1):
+        raise ConfigError(f"collect.settings must be an integer >= 1, got {settings!r}")
+
+
+def collect_key(cfg: DictConfig) -> dict[str, Any]:
+    """Everything the dataset depends on (and nothing it does not, so sweeps share it)."""
+    return {"collect": _plain(cfg.collect, drop=("workers", "backend", "record_interactions")),
+            "simulator": _plain(cfg.simulator), "features": _plain(cfg.features), "seed": cfg.seed}
+
+
+def learn_key(cfg: DictConfig, dataset_hash: str) -> dict[str, Any]:
+    return {"dataset": dataset_hash, "learn": _plain(cfg.learn), "clusterer": _plain(cfg.clusterer),
+            "classifier": _plain(cfg.classifier), "seed": cfg.seed}
+
+
+def _plain(node: Any, drop: tuple[str, ...] = ()) -> Any:
+    d = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+    if isinstance(d, dict):
+        d = {k: v for k, v in d.items() if k not in drop}
+    return d
+
+
+def run_stages(cfg: DictConfig, output_dir: Path, *, tracker: Tracker, recorder: Recorder) -> dict[str, Any]:
+    stages = list(cfg.stages)
+    out: dict[str, Any] = {"stages": stages}
+    need_model = any(s in stages for s in ("learn", "plan", "execute"))
+    inputs = cfg.get("inputs") or {}
+    dataset = model = None
+    if "collect" in stages or (need_model and not inputs.get("model")):
+        dataset = _collect(cfg, tracker, recorder)
+        out["dataset_hash"] = dataset.hash
+        out["dataset_dir"] = str(dataset.root)
+    if need_model:
+        model = _learn(cfg, dataset, tracker) if not inputs.get("model") else _load_model(inputs["model"], cfg)
+        out["model_hash"] = model.hash
+    if "plan" in stages or "execute" in stages:
+        from affexp.stages.evaluate import evaluate
+
+        out.update(evaluate(cfg, model, output_dir, tracker=tracker, recorder=recorder,
+                            execute="execute" in stages))
+    return out
+
+
+def _collect(cfg: DictConfig, tracker: Tracker, recorder: Recorder) -> Any:
+    from affexp.data import Dataset
+    from affexp.stages.collect import collect
+
+    explicit = (cfg.get("inputs") or {}).get("dataset")
+    if explicit:
+        return Dataset.load(Path(explicit))
+    d = stage_dir(cfg.cache_dir, "collect", collect_key(cfg))
+    with stage_lock(d):
+        return collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, d, tracker=tracker,
+                       recorder=recorder, progress=sys.stderr.isatty())
+
+
+def _learn(cfg: DictConfig, dataset: Any, tracker: Tracker) -> Any:
+    from affexp.stages.learn import learn
+
+    d = stage_dir(cfg.cache_dir, "learn", learn_key(cfg, dataset.hash))
+    with stage_lock(d):
+        return learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, d, tracker=tracker)
+
+
+def _load_model(ref: str, cfg: DictConfig) -> Any:
+    from affexp.stages.model_ref import load_model_ref
+
+    return load_model_ref(str(ref), cfg)
+
+
+def print_summary(result: dict[str, Any]) -> None:
+    """What the job did and where to look, printed at the end of a run."""
+    from affexp.stages.evaluate import format_results_table
+
+    lines = []
+    if "dataset_hash" in result:
+        lines.append(f"dataset  {result['dataset_hash']}  {result['dataset_dir']}")
+    if "model_hash" in result:
+        lines.append(f"model    {result['model_hash']}")
+    if result.get("model_summary"):
+        lines.append(result["model_summary"])
+    if result.get("results"):
+        lines.append(format_results_table(result["results"]))
+    uri = result.get("tracking_uri", "")
+    lines.append(f"MLflow run {result.get('run_id')}  (mlflow ui --backend-store-uri {uri} --host 127.0.0.1)")
+    rrd = Path(result.get("output_dir", ".")) / "recording.rrd"
+    if rrd.exists():
+        lines.append(f"rerun recording: rerun {rrd}")
+    if result.get("results_file"):
+        lines.append(f"results: {result['results_file']}")
+    print("\n".join(lines))

@@ -1,0 +1,19 @@
+# @package _global_
+# A tiny, fast variant of whatever else is selected, for tests and smoke runs (seconds, not
+# minutes): a coarse 90 x 90 scan (3 x 3 rays per grid cell still gives 9 normals per
+# histogram), a handful of settings, few clusters and entity features, shallow search.
+simulator:
+  scanner:
+    rows: 90
+    cols: 90
+collect:
+  settings: 12
+  chunk_size: 4
+  workers: 1
+learn:
+  relieff:
+    n_features: 200
+clusterer:
+  n_clusters: 5
+planner:
+  max_depth: 3
