@@ -128,16 +128,21 @@ class FeatureLayout:
         indexer: list[Any] = []
         for dim, part in zip(block.shape, parts):
             part = part.strip()
-            if part in ("*", ":", ""):
-                indexer.append(slice(None))
-            elif ":" in part:
-                lo, hi = part.split(":", 1)
-                indexer.append(slice(int(lo) if lo else None, int(hi) if hi else None))
-            else:
-                i = int(part)
-                if not 0 <= i < dim:
-                    raise ConfigError(f"feature pattern {pattern!r}: index {i} is outside 0..{dim - 1}")
-                indexer.append(slice(i, i + 1))
+            try:
+                if part in ("*", ":", ""):
+                    indexer.append(slice(None))
+                elif ":" in part:
+                    lo, hi = part.split(":", 1)
+                    indexer.append(slice(int(lo) if lo else None, int(hi) if hi else None))
+                else:
+                    i = int(part)
+                    if not 0 <= i < dim:
+                        raise ConfigError(f"feature pattern {pattern!r}: index {i} is outside 0..{dim - 1}")
+                    indexer.append(slice(i, i + 1))
+            except ValueError:
+                raise ConfigError(
+                    f"feature pattern {pattern!r}: {part!r} is not an index, a 'lo:hi' range or '*'"
+                ) from None
         grid = np.arange(block.size).reshape(block.shape or (1,))
         return (grid[tuple(indexer)].ravel() + self._offsets[block.kind]).astype(np.int64)
 

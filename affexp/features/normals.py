@@ -1,0 +1,116 @@
+"""Surface normals of a range image and their two angles (thesis 5.4).
+
+How a normal is formed: every pixel's 3-D point is differenced with its neighbours
+``step`` rows above and below and ``step`` columns left and right (central differences,
+clamped to the image border, so one-sided there), and the normal is the cross product of
+the column and the row difference, turned to face the scanner. A pixel has *no normal*
+when it or any of the four neighbours has no return, when the range to a neighbour
+differs by more than ``depth_jump * step`` times the nearer of the two ranges (a depth
+discontinuity such as an object's silhouette against the floor behind it), or when the
+differences are degenerate (zero cross product).
+
+Why a relative jump: the floor seen at a grazing angle has range steps between rows that
+grow with the range (at -5 deg elevation about 15 % per row with the default scanner), so
+an absolute threshold would either cut the far floor or keep silhouettes. With the default
+scanner a threshold of 0.3 per pixel never cuts the floor (its steps stay below that until
+the floor passes ``max_range``; the farthest floor normals, at 5.5 m for ``step`` 1 and
+4.7 m for ``step`` 2, are limited by their neighbours having no return) and cuts every
+silhouette of an object more than 30 % (60 % at ``step`` 2) nearer than its background.
+
+Angles: latitude ``phi = asin(n_z)`` in [-90, 90] deg (+90 = an upward normal, the floor
+or a box top), longitude ``theta = atan2(n_y, n_x)`` in (-180, 180] deg (+-180 = a face
+turned straight towards the robot, +90 = a normal pointing to the robot's left, as a wall
+on its right side has). At the poles (the floor) the longitude is undefined: callers
+decide what a near-vertical normal's theta means (the extractor leaves it uncounted).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Added to a bin coordinate before flooring: an angle that floating-point rounding puts
+#: a hair below a bin edge (an analytically vertical wall's phi = -1e-15 deg) is counted
+#: in the bin above, so exactly vertical surfaces land in one bin deterministically.
+_EDGE_EPS = 1e-9
+
+
+def _offsets(n: int, step: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices ``step`` before and after each position of an axis of length ``n``, clamped."""
+    i = np.arange(n)
+    return np.maximum(i - step, 0), np.minimum(i + step, n - 1)
+
+
+def _central_diff(a: np.ndarray, axis: int, step: int) -> np.ndarray:
+    """``a[i+step] - a[i-step]`` along ``axis``, clamped to the border (one-sided there)."""
+    before, after = _offsets(a.shape[axis], step)
+    return np.take(a, after, axis=axis) - np.take(a, before, axis=axis)
+
+
+def _neighbour_ok(ranges: np.ndarray, valid: np.ndarray, axis: int, step: int, depth_jump: float) -> np.ndarray:
+    """Both neighbours along ``axis`` return and neither jumps in range from the pixel."""
+    ok = np.ones_like(valid)
+    for idx in _offsets(ranges.shape[axis], step):
+        nb_r = np.take(ranges, idx, axis=axis)
+        ok &= np.take(valid, idx, axis=axis)
+        ok &= np.abs(nb_r - ranges) <= depth_jump * step * np.minimum(nb_r, ranges)
+    return ok
+
+
+Normals = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def surface_normals(ranges: np.ndarray, elevation: np.ndarray, azimuth: np.ndarray, valid: np.ndarray,
+                    depth_jump: float, step: int = 1) -> tuple[Normals, np.ndarray]:
+    """Unit normals facing the scanner, as ``(n_x, n_y, n_z)``, and the mask of pixels that have one.
+
+    ``ranges`` and ``valid`` are ``N x H x W`` (no-return pixels may hold any finite
+    value; ``valid`` masks them); ``elevation`` is ``N x H`` and ``azimuth`` ``N x W``
+    (radians); ``step`` is the neighbour distance in pixels. Each component is
+    ``N x H x W``, zero where there is no normal.
+    """
+    cos_el = np.cos(elevation)[:, :, None]
+    ray = (cos_el * np.cos(azimuth)[:, None, :], cos_el * np.sin(azimuth)[:, None, :],
+           np.broadcast_to(np.sin(elevation)[:, :, None], ranges.shape))
+    points = [ranges * d for d in ray]
+    dr = [_central_diff(p, 1, step) for p in points]
+    dc = [_central_diff(p, 2, step) for p in points]
+    n = [dc[1] * dr[2] - dc[2] * dr[1], dc[2] * dr[0] - dc[0] * dr[2], dc[0] * dr[1] - dc[1] * dr[0]]
+
+    ok = valid & _neighbour_ok(ranges, valid, 1, step, depth_jump)
+    ok &= _neighbour_ok(ranges, valid, 2, step, depth_jump)
+    norm = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    ok &= norm > 0
+    # Face the scanner: the ray runs from the scanner to the point, so n . ray < 0.
+    facing = n[0] * ray[0] + n[1] * ray[1] + n[2] * ray[2]
+    scale = np.where(ok, np.where(facing > 0, -1.0, 1.0) / np.where(ok, norm, 1.0), 0.0)
+    return (n[0] * scale, n[1] * scale, n[2] * scale), ok
+
+
+def normal_angles(normals: Normals) -> tuple[np.ndarray, np.ndarray]:
+    """Latitude ``phi`` and longitude ``theta`` of unit normals ``(n_x, n_y, n_z)``, in degrees."""
+    n_x, n_y, n_z = normals
+    phi = np.degrees(np.arcsin(np.clip(n_z, -1.0, 1.0)))
+    theta = np.degrees(np.arctan2(n_y, n_x))
+    return phi, theta
+
+
+def phi_bin(phi: np.ndarray, bins: int) -> np.ndarray:
+    """Bin of a latitude: ``bins`` equal bins over [-90, 90] deg, bin 0 starts at -90.
+
+    With an even bin count a vertical surface (phi = 0) sits on the edge between bins
+    ``bins/2 - 1`` and ``bins/2``; exactly vertical ones count in ``bins/2``, noisy ones
+    split between the two (their sum is the stable feature).
+    """
+    width = 180.0 / bins
+    return np.clip(np.floor((phi + 90.0) / width + _EDGE_EPS), 0, bins - 1).astype(np.int64)
+
+
+def theta_bin(theta: np.ndarray, bins: int) -> np.ndarray:
+    """Bin of a longitude: ``bins`` equal bins *centred* on ``-180 + k * 360 / bins``.
+
+    Centred so that a face turned straight towards the robot (theta = +-180, where
+    ``atan2`` flips sign with the sign of a zero) is one bin, bin 0, and not split
+    between the first and the last; theta = 0 is bin ``bins/2`` for an even count.
+    """
+    width = 360.0 / bins
+    return (np.floor((theta + 180.0) / width + 0.5 + _EDGE_EPS).astype(np.int64)) % bins
