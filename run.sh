@@ -17,7 +17,10 @@ fi
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
     echo "run.sh: installing affexp, the DART plugin and test tools into $VENV (first use takes a few minutes)" >&2
     "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
-    "$VENV/bin/python" -m pip install -q -e ".[test,joblib,ray]" -e plugins/affexp-dart
+    # compat-mode editable install: Hydra finds plugins by scanning the hydra_plugins namespace
+    # package, which the default (strict) editable mode hides behind an import hook.
+    "$VENV/bin/python" -m pip install -q -e ".[test,joblib,ray]" --config-settings editable_mode=compat
+    "$VENV/bin/python" -m pip install -q -e plugins/affexp-dart
     echo "$want" > "$STAMP"
 fi
 if [ "${1:-}" = "test" ]; then
