@@ -7,8 +7,12 @@ name: dart
 scanner:
   # "dart": DART ray casting, the reference. "analytic": vectorised ray-primitive
   # intersection in numpy (affexp.simulators.raycast), 30-50x faster and checked against
-  # "dart" by the plugin's tests (>= 99.9 % of rays within 1 mm, none beyond 2 cm).
-  backend: dart
+  # "dart" by the plugin's tests (>= 99.9 % of rays within 1 mm, none beyond 2 cm; on the
+  # test scenes they agree to 1e-14 m). The default is "analytic" because the DART scanner
+  # costs one Python->C++ call per ray (~70 ms a 180x180 scan, ~190 ms an interaction) and
+  # would make the 5 000-instance thesis collection take ~16 min instead of ~2; select
+  # `simulator.scanner.backend=dart` to scan with the reference.
+  backend: analytic
   # Detector the "dart" backend casts rays with (the physics' ODE detector cannot).
   # "dart": DART's own, exact for boxes and spheres (agrees with "analytic" to 1e-14 m)
   # and ~1.2x faster than "bullet", which works in float32 with rounded box edges: on
