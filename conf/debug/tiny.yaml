@@ -1,7 +1,8 @@
 # @package _global_
 # A tiny, fast variant of whatever else is selected, for tests and smoke runs (seconds, not
 # minutes): a coarse 90 x 90 scan (3 x 3 rays per grid cell still gives 9 normals per
-# histogram), a handful of settings, few clusters and entity features, shallow search.
+# histogram), a handful of settings, few entity features, shallow search. (With so few
+# instances the learning stage lowers any clusterer's k to the number of instances.)
 simulator:
   scanner:
     rows: 90
@@ -13,7 +14,5 @@ collect:
 learn:
   relieff:
     n_features: 200
-clusterer:
-  n_clusters: 5
 planner:
   max_depth: 3

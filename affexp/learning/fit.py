@@ -1,0 +1,171 @@
+"""The learning phase (thesis 6.2): relation instances -> :class:`AffordanceModel`.
+
+Per action, on the rows whose action it is:
+
+1. relevant effect features by the 2 %/2 % rule (:mod:`.relevance`);
+2. effect classes by the configured clusterer on the group-weighted relevant effects
+   (:mod:`.weighting`), ids renumbered ``0..K-1``, mean and medoid prototypes
+   (:mod:`.prototypes`);
+3. relevant entity features by ReliefF on a per-class subsample (:mod:`.relieff`);
+4. the configured classifier from relevant entity features to effect id, with a held-out
+   accuracy estimate (:mod:`.evaluation`), refitted on all the action's instances.
+
+Only the needed cells of the (memmapped) entity and effect matrices are read.
+"""
+
+from __future__ import annotations
+
+import time
+import zlib
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from affexp.errors import DataError
+from affexp.features.layout import FeatureLayout
+from affexp.learning import relevance, weighting
+from affexp.learning.components import build_classifier, build_clusterer, describe
+from affexp.learning.evaluation import fit_or_constant, held_out_scores
+from affexp.learning.model import ActionModel, AffordanceModel
+from affexp.learning.prototypes import prototypes
+from affexp.learning.relieff import relieff_weights, subsample_per_class
+from affexp.learning.settings import LearnSettings
+from affexp.types import ACTIONS
+
+STEPS: tuple[str, ...] = ("relevant_effect", "clustering", "prototypes", "relieff", "classifier", "evaluation")
+
+
+def _seed(seed: int, action: str, stream: int) -> int:
+    """Independent, order-free seed per (run seed, action, use)."""
+    ss = np.random.SeedSequence([int(seed), zlib.crc32(action.encode()), stream])
+    return int(ss.generate_state(1)[0])
+
+
+def _ordered_actions(actions: np.ndarray) -> list[str]:
+    present = {str(a) for a in np.unique(actions)}
+    return [a for a in ACTIONS if a in present] + sorted(present - set(ACTIONS))
+
+
+def _check_inputs(entities: np.ndarray, effects: np.ndarray, actions: np.ndarray, layout: FeatureLayout) -> None:
+    n = len(actions)
+    if n == 0:
+        raise DataError("the dataset has no relation instances; run the collect stage first")
+    for name, arr in (("entities", entities), ("effects", effects)):
+        if arr.ndim != 2 or arr.shape != (n, layout.n_features):
+            raise DataError(f"{name} have shape {arr.shape} but the dataset has {n} instances of "
+                            f"{layout.n_features} features; the dataset is inconsistent, re-run collect")
+
+
+def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, action: str, layout: FeatureLayout, *,
+               clusterer: Mapping[str, Any], classifier: Mapping[str, Any], settings: LearnSettings, seed: int,
+               timings: dict[str, float]) -> tuple[ActionModel, dict[str, Any]]:
+    """Learn one action's affordances from its instances ``rows``; returns the model and its report."""
+    n = len(rows)
+    tick = time.perf_counter()
+
+    def lap(step: str) -> None:
+        nonlocal tick
+        now = time.perf_counter()
+        timings[step] = timings.get(step, 0.0) + now - tick
+        tick = now
+
+    counts = relevance.change_counts(effects, rows, layout.max_change, settings.change_threshold)
+    rel_effect = relevance.relevant_features(counts, n, settings.instance_fraction)
+    lap("relevant_effect")
+
+    values = np.asarray(effects[np.ix_(rows, rel_effect)], dtype=np.float64)
+    if not np.isfinite(values).all():
+        raise DataError(f"effects of {action} contain NaN or infinite values; re-run collect (a physics blow-up?)")
+    scaled = values * weighting.column_scale(layout, rel_effect, settings.group_weights)
+    if rel_effect.size:
+        est = build_clusterer(clusterer, _seed(seed, action, 0), n)
+        raw = np.asarray(est.fit_predict(scaled))
+        _, labels = np.unique(raw, return_inverse=True)  # drop empty clusters, ids 0..K-1
+        labels = labels.astype(np.int64).ravel()
+    else:  # the action never changed anything: one "no effect" class
+        labels = np.zeros(n, dtype=np.int64)
+    k = int(labels.max()) + 1
+    lap("clustering")
+
+    means, medoids, medoid_idx = prototypes(values, scaled, labels, k)
+    lap("prototypes")
+
+    weights = np.zeros(layout.n_features)
+    rel_entity = np.zeros(0, dtype=np.int64)
+    if k >= 2:
+        rng = np.random.default_rng(_seed(seed, action, 1))
+        sub = subsample_per_class(labels, settings.relieff.samples_per_class, rng)
+        sample = np.asarray(entities[rows[sub]])
+        if not np.isfinite(sample).all():
+            raise DataError(f"entities of {action} contain NaN or infinite values; re-run collect")
+        weights = relieff_weights(sample, labels[sub], settings.relieff.n_neighbors)
+        top = np.argsort(-weights, kind="stable")[: settings.relieff.n_features]
+        rel_entity = np.sort(top).astype(np.int64)
+    lap("relieff")
+
+    x = np.asarray(entities[np.ix_(rows, rel_entity)], dtype=np.float64)
+    clf_seed = _seed(seed, action, 3)
+
+    def make() -> Any:
+        return build_classifier(classifier, clf_seed)
+
+    scores = held_out_scores(make, x, labels, k, holdout=settings.holdout, cv_folds=settings.cv_folds,
+                             seed=_seed(seed, action, 2))
+    lap("evaluation")
+    model_clf = fit_or_constant(make, x, labels)
+    lap("classifier")
+
+    model = ActionModel(
+        action=action, relevant_effect=rel_effect.astype(np.int64), relevant_entity=rel_entity, rows=np.asarray(rows),
+        labels=labels, prototypes_mean=means, prototypes_medoid=medoids, medoid_rows=np.asarray(rows)[medoid_idx],
+        prototype_kind=settings.prototype, classifier=model_clf, entity_weights=weights.astype(np.float32),
+    )
+    report = {
+        "instances": int(n),
+        "relevant_effect_features": int(rel_effect.size),
+        "relevant_effect_fraction": float(rel_effect.size / layout.n_features),
+        "relevant_effect_groups": weighting.relevant_groups(layout, rel_effect),
+        "relevant_entity_features": int(rel_entity.size),
+        "relevant_entity_groups": weighting.relevant_groups(layout, rel_entity),
+        "n_classes": k,
+        "class_sizes": np.bincount(labels, minlength=k).tolist(),
+        "evaluation": scores["method"],
+        "accuracy": scores["accuracy"],
+        "n_test": scores["n_test"],
+        "confusion": scores["confusion"],
+    }
+    return model, report
+
+
+def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.ndarray, layout: FeatureLayout, *,
+                         clusterer: Mapping[str, Any], classifier: Mapping[str, Any],
+                         settings: Mapping[str, Any] | LearnSettings | None, seed: int,
+                         tracker: Any = None) -> AffordanceModel:
+    """Learn every action's affordances. ``entities``/``effects`` are ``N x F`` (float32
+    memmaps are fine: only the needed cells are read), ``actions`` the ``N`` action names.
+
+    ``model.timings`` holds the seconds spent in each step (summed over actions); it is
+    not part of the saved model (so that the model hash only depends on data and seed).
+    """
+    s = settings if isinstance(settings, LearnSettings) else LearnSettings.from_mapping(settings)
+    actions = np.asarray(actions).astype(str)
+    _check_inputs(entities, effects, actions, layout)
+    timings: dict[str, float] = {step: 0.0 for step in STEPS}
+    models: dict[str, ActionModel] = {}
+    per_action: dict[str, Any] = {}
+    start = time.perf_counter()
+    for a in _ordered_actions(actions):
+        rows = np.flatnonzero(actions == a)
+        models[a], per_action[a] = fit_action(entities, effects, rows, a, layout, clusterer=clusterer,
+                                              classifier=classifier, settings=s, seed=seed, timings=timings)
+    timings["total"] = time.perf_counter() - start
+    report = {"clusterer": describe("clusterer", clusterer), "classifier": describe("classifier", classifier),
+              "settings": s.to_dict(), "seed": int(seed), "layout_fingerprint": layout.fingerprint,
+              "actions": per_action}
+    model = AffordanceModel(layout, models, report)
+    model.timings = timings
+    if tracker is not None:
+        tracker.log_metrics(model.metrics(), prefix="learn/")
+        tracker.log_metrics({f"seconds/{k}": v for k, v in timings.items()}, prefix="learn/")
+    return model

@@ -1,0 +1,209 @@
+"""The learned affordances: per action, which features matter, the effect classes with
+their prototypes, and the classifier from entity to effect class.
+
+:class:`AffordanceModel` is what the planner uses (the :class:`~affexp.protocols.Predictor`
+protocol): ``predict_action(action, entities)`` classifies a whole batch of entities at
+once and returns each one's effect prototype, so that ``entity + prototype`` estimates
+the entity perceived after the action (thesis 7.2).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from affexp.errors import ConfigError, DataError
+from affexp.features.layout import FeatureLayout
+from affexp.learning import persistence
+from affexp.learning.report import summary_table
+from affexp.learning.svc_fast import fast_predict
+
+
+@dataclass(frozen=True)
+class ActionPrediction:
+    """For a batch of ``B`` entities: effect ids (``B``), prototypes and next entities (``B x F``)."""
+
+    effect_id: np.ndarray
+    prototype: np.ndarray
+    next_entity: np.ndarray
+
+
+@dataclass
+class ActionModel:
+    """Everything learned for one action.
+
+    ``relevant_effect``/``relevant_entity`` are sorted feature indices; ``labels`` the
+    effect id of each training instance (``rows`` are their dataset rows);
+    ``prototypes_mean``/``prototypes_medoid`` are ``K x len(relevant_effect)`` in effect
+    units, ``medoid_rows`` the dataset row of each medoid; ``prototype_kind`` says which
+    of the two :attr:`prototypes` returns; ``entity_weights`` are the ReliefF weights of
+    all entity features (zeros when there was a single class).
+    """
+
+    action: str
+    relevant_effect: np.ndarray
+    relevant_entity: np.ndarray
+    rows: np.ndarray
+    labels: np.ndarray
+    prototypes_mean: np.ndarray
+    prototypes_medoid: np.ndarray
+    medoid_rows: np.ndarray
+    prototype_kind: str
+    classifier: Any
+    entity_weights: np.ndarray
+
+    @property
+    def n_classes(self) -> int:
+        return int(self.prototypes_mean.shape[0])
+
+    @property
+    def classes(self) -> np.ndarray:
+        return np.arange(self.n_classes)
+
+    @property
+    def class_sizes(self) -> np.ndarray:
+        return np.bincount(self.labels, minlength=self.n_classes)
+
+    @property
+    def prototypes(self) -> np.ndarray:
+        return self.prototypes_medoid if self.prototype_kind == "medoid" else self.prototypes_mean
+
+    def predict_ids(self, entities: np.ndarray) -> np.ndarray:
+        """Effect ids of a ``B x F`` batch (only the relevant entity columns are read)."""
+        if len(entities) == 0:
+            return np.zeros(0, dtype=np.int64)
+        x = np.asarray(entities[:, self.relevant_entity], dtype=np.float64)
+        fast = fast_predict(self.classifier, x)
+        return (fast if fast is not None else np.asarray(self.classifier.predict(x))).astype(np.int64)
+
+
+class AffordanceModel:
+    """Per-action :class:`ActionModel` s over one feature layout; saves, loads, predicts."""
+
+    def __init__(self, layout: FeatureLayout, models: Mapping[str, ActionModel], report: Mapping[str, Any]):
+        self.layout = layout
+        self.models = dict(models)
+        self.actions: tuple[str, ...] = tuple(self.models)
+        self.report: dict[str, Any] = dict(report)
+        #: Seconds per learning step when the model was just fitted (not saved).
+        self.timings: dict[str, float] = {}
+
+    def __getitem__(self, action: str) -> ActionModel:
+        try:
+            return self.models[action]
+        except KeyError:
+            raise ConfigError(f"the model has no action {action!r}; its actions are {list(self.actions)}") from None
+
+    # ------------------------------------------------------------ prediction
+    def _batch(self, entities: np.ndarray) -> np.ndarray:
+        e = np.asarray(entities)
+        if e.ndim == 1:
+            e = e[None, :]
+        if e.ndim != 2 or e.shape[1] != self.layout.n_features:
+            raise ConfigError(f"entities must be (B, {self.layout.n_features}) or ({self.layout.n_features},), "
+                              f"got shape {np.shape(entities)}; is the feature extractor the one the model was learned with?")
+        return e
+
+    def predict_action(self, action: str, entities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(effect ids (B,), effects (B, F))``: each entity's predicted effect prototype,
+        zero outside the action's relevant effect features."""
+        m = self[action]
+        e = self._batch(entities)
+        ids = m.predict_ids(e)
+        dtype = e.dtype if np.issubdtype(e.dtype, np.floating) else np.float64
+        effects = np.zeros(e.shape, dtype=dtype)
+        effects[:, m.relevant_effect] = m.prototypes[ids]
+        return ids, effects
+
+    def predict(self, entities: np.ndarray) -> dict[str, ActionPrediction]:
+        """For every action: effect ids, prototypes and next entities (``entity + prototype``)."""
+        e = self._batch(entities)
+        out = {}
+        for a in self.actions:
+            ids, effects = self.predict_action(a, e)
+            out[a] = ActionPrediction(effect_id=ids, prototype=effects, next_entity=e + effects)
+        return out
+
+    def prototype(self, action: str, effect_id: int) -> np.ndarray:
+        """The dense (``F``) prototype of one effect class of ``action``."""
+        m = self[action]
+        if not 0 <= int(effect_id) < m.n_classes:
+            raise ConfigError(f"{action} has effect ids 0..{m.n_classes - 1}, got {effect_id}")
+        out = np.zeros(self.layout.n_features)
+        out[m.relevant_effect] = m.prototypes[int(effect_id)]
+        return out
+
+    def effect_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(low, high)`` (``F`` each): the elementwise extremes of every prototype of every
+        action, i.e. what one predicted step can change (informed planners prune with it)."""
+        low = np.zeros(self.layout.n_features)
+        high = np.zeros(self.layout.n_features)
+        for m in self.models.values():
+            if m.relevant_effect.size:
+                p = m.prototypes
+                np.minimum.at(low, m.relevant_effect, p.min(axis=0))
+                np.maximum.at(high, m.relevant_effect, p.max(axis=0))
+        return low, high
+
+    # ----------------------------------------------------------- persistence
+    def _state(self) -> dict[str, Any]:
+        return {"layout": self.layout.to_dict(), "models": list(self.models.values()), "report": self.report}
+
+    @cached_property
+    def _payload(self) -> bytes:
+        return persistence.dumps(self._state())
+
+    @property
+    def hash(self) -> str:
+        """Short content hash: equal for models fitted on the same data with the same seed."""
+        return persistence.content_hash(self._payload)[:16]
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        persistence.write(path, self._payload, {"layout_fingerprint": self.layout.fingerprint,
+                                                "actions": list(self.actions)})
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, layout: FeatureLayout | None = None) -> "AffordanceModel":
+        """Load a saved model; with ``layout``, refuse one learned on a different feature layout."""
+        header, payload, state = persistence.read(path)
+        model = cls(FeatureLayout.from_dict(state["layout"]), {m.action: m for m in state["models"]}, state["report"])
+        model.__dict__["_payload"] = payload  # the hash is that of the file's bytes
+        if header.get("layout_fingerprint") != model.layout.fingerprint:
+            raise DataError(f"model file {path} has an inconsistent layout fingerprint; re-run the learn stage")
+        if layout is not None:
+            model.check_layout(layout)
+        return model
+
+    def check_layout(self, layout: FeatureLayout) -> None:
+        if layout.fingerprint != self.layout.fingerprint:
+            raise DataError(f"the model was learned on feature layout {self.layout.fingerprint} ({self.layout!r}) "
+                            f"but the extractor gives {layout.fingerprint} ({layout!r}); re-run learn for these features")
+
+    # ------------------------------------------------------------- reporting
+    def metrics(self) -> dict[str, float]:
+        """Flat numeric metrics (``relevant_effect_fraction/<action>``, ``accuracy/<action>``, ...)."""
+        out: dict[str, float] = {}
+        for a in self.actions:
+            r = self.report["actions"][a]
+            out[f"relevant_effect_fraction/{a}"] = r["relevant_effect_fraction"]
+            out[f"relevant_entity_features/{a}"] = r["relevant_entity_features"]
+            out[f"n_classes/{a}"] = r["n_classes"]
+            out[f"accuracy/{a}"] = r["accuracy"]
+            out[f"instances/{a}"] = r["instances"]
+            for g, n in r["relevant_effect_groups"].items():
+                out[f"relevant_effect_features/{a}/{g}"] = n
+        return out
+
+    def summary(self) -> str:
+        return summary_table(self.report)
+
+    def __repr__(self) -> str:
+        classes = {a: m.n_classes for a, m in self.models.items()}
+        return f"AffordanceModel({self.hash}, classes={classes})"

@@ -1,0 +1,38 @@
+"""Which effect features an action changes (thesis 6.2.1, the "2 %/2 %" rule).
+
+A feature *changed* in one instance when ``|effect| > change_threshold * max_change``
+(its layout's maximum possible change), and it is *relevant* to an action when it changed
+in at least ``instance_fraction`` of that action's instances. Counting is done in row
+chunks so a float32 memmap of thousands of 35 k-feature effects is never copied whole.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: Rows read per chunk; 512 x 35 k float32 is ~70 MB.
+_ROWS_PER_CHUNK = 512
+
+
+def change_counts(effects: np.ndarray, rows: np.ndarray, max_change: np.ndarray,
+                  change_threshold: float) -> np.ndarray:
+    """Per feature, in how many of ``effects[rows]`` it changed by more than the threshold."""
+    limit = (change_threshold * np.asarray(max_change, dtype=np.float64)).astype(effects.dtype, copy=False)
+    counts = np.zeros(effects.shape[1], dtype=np.int64)
+    rows = np.asarray(rows)
+    for start in range(0, len(rows), _ROWS_PER_CHUNK):
+        chunk = np.asarray(effects[rows[start:start + _ROWS_PER_CHUNK]])
+        counts += (np.abs(chunk) > limit).sum(axis=0)
+    return counts
+
+
+def min_changed_instances(n_instances: int, instance_fraction: float) -> int:
+    """The smallest count that is ">= instance_fraction of n" (at least one instance)."""
+    return max(1, math.ceil(instance_fraction * n_instances - 1e-9))
+
+
+def relevant_features(counts: np.ndarray, n_instances: int, instance_fraction: float) -> np.ndarray:
+    """Sorted indices of the features that changed in enough instances."""
+    return np.flatnonzero(counts >= min_changed_instances(n_instances, instance_fraction))

@@ -1,0 +1,110 @@
+"""The learning phase's settings (``cfg.learn``), checked once with one-line errors.
+
+Every stage function receives plain mappings from Hydra; this module turns ``cfg.learn``
+into a frozen :class:`LearnSettings` so that a typo or an out-of-range value fails before
+minutes of fitting, naming the key to fix.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from affexp.errors import ConfigError
+from affexp.features.layout import GROUPS
+
+PROTOTYPES: tuple[str, ...] = ("mean", "medoid")
+
+
+@dataclass(frozen=True)
+class ReliefSettings:
+    """ReliefF over the entity features (thesis 6.2.3)."""
+
+    samples_per_class: int = 20
+    n_neighbors: int = 10
+    n_features: int = 1500
+
+
+@dataclass(frozen=True)
+class LearnSettings:
+    """See ``conf/learn/default.yaml`` for what each value means and why it is the default."""
+
+    change_threshold: float = 0.02
+    instance_fraction: float = 0.02
+    group_weights: Mapping[str, float] = field(default_factory=lambda: {g: 1.0 for g in GROUPS})
+    prototype: str = "mean"
+    relieff: ReliefSettings = field(default_factory=ReliefSettings)
+    holdout: float = 0.25
+    cv_folds: int = 0
+    register_model: bool = False
+    model_name: str = "affexp-affordances"
+
+    @classmethod
+    def from_mapping(cls, cfg: Mapping[str, Any] | None) -> "LearnSettings":
+        """Parse ``cfg.learn``; unknown keys and bad values raise :class:`ConfigError`."""
+        d = _plain(cfg or {})
+        if isinstance(d, LearnSettings):
+            return d
+        if not isinstance(d, Mapping):
+            raise ConfigError(f"learn settings must be a mapping, got {d!r}")
+        known = {f for f in cls.__dataclass_fields__}
+        extra = sorted(set(d) - known)
+        if extra:
+            raise ConfigError(f"unknown learn setting(s) {extra}; known: {sorted(known)}")
+        rel = d.get("relieff") or {}
+        rel_known = set(ReliefSettings.__dataclass_fields__)
+        if not isinstance(rel, Mapping) or set(rel) - rel_known:
+            raise ConfigError(f"learn.relieff takes only {sorted(rel_known)}, got {rel!r}")
+        weights = {g: 1.0 for g in GROUPS}
+        given = d.get("group_weights") or {}
+        bad = sorted(set(given) - set(GROUPS))
+        if bad:
+            raise ConfigError(f"learn.group_weights has unknown sensor group(s) {bad}; groups are {list(GROUPS)}")
+        weights.update({g: float(w) for g, w in given.items()})
+        out = cls(
+            change_threshold=float(d.get("change_threshold", 0.02)),
+            instance_fraction=float(d.get("instance_fraction", 0.02)),
+            group_weights=weights,
+            prototype=str(d.get("prototype", "mean")),
+            relieff=ReliefSettings(**{k: int(v) for k, v in rel.items()}),
+            holdout=float(d.get("holdout", 0.25)),
+            cv_folds=int(d.get("cv_folds", 0)),
+            register_model=bool(d.get("register_model", False)),
+            model_name=str(d.get("model_name", "affexp-affordances")),
+        )
+        out.validate()
+        return out
+
+    def validate(self) -> None:
+        if not 0 <= self.change_threshold < 1:
+            raise ConfigError(f"learn.change_threshold is a fraction of max_change in [0, 1), got {self.change_threshold}")
+        if not 0 <= self.instance_fraction <= 1:
+            raise ConfigError(f"learn.instance_fraction is a fraction in [0, 1], got {self.instance_fraction}")
+        if any(w < 0 for w in self.group_weights.values()) or not any(w > 0 for w in self.group_weights.values()):
+            raise ConfigError(f"learn.group_weights must be >= 0 with at least one > 0, got {dict(self.group_weights)}")
+        if self.prototype not in PROTOTYPES:
+            raise ConfigError(f"learn.prototype must be one of {list(PROTOTYPES)}, got {self.prototype!r}")
+        r = self.relieff
+        if r.samples_per_class < 1 or r.n_neighbors < 1 or r.n_features < 1:
+            raise ConfigError(f"learn.relieff values must be positive integers, got {asdict(r)}")
+        if not 0 <= self.holdout < 1:
+            raise ConfigError(f"learn.holdout is the held-out fraction in [0, 1), got {self.holdout}")
+        if self.cv_folds < 0 or self.cv_folds == 1:
+            raise ConfigError(f"learn.cv_folds must be 0 (use holdout) or >= 2, got {self.cv_folds}")
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["group_weights"] = dict(self.group_weights)
+        return d
+
+
+def _plain(value: Any) -> Any:
+    try:
+        from omegaconf import DictConfig, OmegaConf
+
+        if isinstance(value, DictConfig):
+            return OmegaConf.to_container(value, resolve=True)
+    except ImportError:  # pragma: no cover - omegaconf comes with hydra-core
+        pass
+    return value

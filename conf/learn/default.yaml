@@ -1,0 +1,40 @@
+# The learning phase (thesis section 6.2). The clusterer and classifier are their own
+# config groups (clusterer=..., classifier=...).
+
+# 6.2.1: an effect feature changed in an instance when |change| > 2 % of its maximum
+# possible change (the feature layout's max_change) ...
+change_threshold: 0.02
+# ... and it is relevant to an action when it changed in >= 2 % of that action's instances.
+instance_fraction: 0.02
+
+# 6.2.2: the clustering distance is sum_g w_g * ||d_g||^2 / n_g over the sensor groups,
+# each group normalised by its number of relevant features so the ~35 k scanner features
+# do not drown the encoders and the crane; equal weights as in the thesis.
+group_weights:
+  scanner: 1.0
+  encoders: 1.0
+  crane: 1.0
+
+# 6.2.2: the effect prototype added to an entity to predict the next one: "mean" of the
+# class, or "medoid" (the member closest to the mean). The thesis found the mean too weak
+# (plans undershoot, 7.4.2) and the medoid prone to over-generalise (7.7).
+prototype: mean
+
+# 6.2.3: relevant entity features by ReliefF with the effect ids as labels.
+relieff:
+  # "20 samples from every class were randomly selected" (the fit uses only these).
+  samples_per_class: 20
+  # WEKA's ReliefF default number of nearest hits/misses.
+  n_neighbors: 10
+  # "The most relevant 1500 features, which correspond to 4.2 % of all features."
+  n_features: 1500
+
+# 6.2.4 evaluation (not in the thesis): fraction of each action's instances held out,
+# stratified by effect class, to report accuracy; the kept classifier is refitted on all.
+holdout: 0.25
+# >= 2: stratified k-fold cross-validation instead of the holdout (slower, less noisy).
+cv_folds: 0
+
+# Also register the logged model in the MLflow model registry under model_name.
+register_model: false
+model_name: affexp-affordances

@@ -1,0 +1,217 @@
+"""AffordanceModel: batch predictions, save -> load, damaged files, and the learn stage."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from affexp.errors import DataError
+from affexp.learning.fit import fit_affordance_model
+from affexp.learning.model import AffordanceModel
+from affexp.stages.cache import is_complete
+from affexp.stages.learn import MODEL_FILE, learn
+from affexp.testing.learning import synthetic_relations, thesis_layout
+from affexp.tracking import Tracker
+from affexp.types import ACTIONS, Scene, SceneObject
+
+CLUSTERER = {"name": "kmeans", "n_clusters": 5}
+CLASSIFIER = {"name": "svm"}
+SETTINGS = {"relieff": {"n_features": 40, "samples_per_class": 10}}
+
+
+@pytest.fixture(scope="module")
+def data():
+    layout = thesis_layout(grid=8, bins=3)
+    return layout, synthetic_relations(layout, 30, seed=4)
+
+
+@pytest.fixture(scope="module")
+def model(data):
+    layout, d = data
+    return fit_affordance_model(d["entities"], d["effects"], d["actions"], layout, clusterer=CLUSTERER,
+                                classifier=CLASSIFIER, settings=SETTINGS, seed=0)
+
+
+def test_predict_gives_prototypes_and_next_entities_for_a_batch(model, data):
+    layout, d = data
+    batch = d["entities"][:9]
+    pred = model.predict(batch)
+    assert tuple(pred) == ACTIONS == model.actions
+    for a, p in pred.items():
+        m = model[a]
+        assert p.effect_id.shape == (9,) and p.prototype.shape == p.next_entity.shape == (9, layout.n_features)
+        ids, effects = model.predict_action(a, batch)
+        np.testing.assert_array_equal(ids, p.effect_id)
+        np.testing.assert_array_equal(effects, p.prototype)
+        np.testing.assert_allclose(p.next_entity, batch + p.prototype)
+        outside = np.setdiff1d(np.arange(layout.n_features), m.relevant_effect)
+        assert not p.prototype[:, outside].any()
+        for i in range(9):
+            np.testing.assert_allclose(p.prototype[i], model.prototype(a, p.effect_id[i]), atol=1e-6)
+            np.testing.assert_allclose(p.prototype[i, m.relevant_effect], m.prototypes_mean[p.effect_id[i]], atol=1e-6)
+    single_ids, single = model.predict_action("lift", batch[3])
+    assert single_ids.shape == (1,) and single.shape == (1, layout.n_features)
+    assert single_ids[0] == pred["lift"].effect_id[3]
+    empty_ids, empty = model.predict_action("drop", batch[:0])
+    assert empty_ids.shape == (0,) and empty.shape == (0, layout.n_features)
+
+
+def test_training_predictions_match_labels_mostly(model, data):
+    _, d = data
+    for a in model.actions:
+        m = model[a]
+        ids, _ = model.predict_action(a, d["entities"][m.rows])
+        assert np.mean(ids == m.labels) > 0.5
+        assert m.relevant_entity.size == min(40, d["entities"].shape[1]) or m.n_classes == 1
+
+
+def test_medoid_prototypes_are_member_effects(data):
+    layout, d = data
+    model = fit_affordance_model(d["entities"], d["effects"], d["actions"], layout, clusterer=CLUSTERER,
+                                 classifier=CLASSIFIER, settings=dict(SETTINGS, prototype="medoid"), seed=0)
+    for a in model.actions:
+        m = model[a]
+        for k in range(m.n_classes):
+            row = m.medoid_rows[k]
+            assert m.labels[list(m.rows).index(row)] == k
+            np.testing.assert_array_equal(m.prototypes[k], d["effects"][row, m.relevant_effect])
+
+
+def test_same_data_and_seed_give_the_same_model_hash(model, data):
+    layout, d = data
+    again = fit_affordance_model(d["entities"], d["effects"], d["actions"], layout, clusterer=CLUSTERER,
+                                 classifier=CLASSIFIER, settings=SETTINGS, seed=0)
+    other = fit_affordance_model(d["entities"], d["effects"], d["actions"], layout, clusterer=CLUSTERER,
+                                 classifier=CLASSIFIER, settings=SETTINGS, seed=1)
+    assert again.hash == model.hash
+    assert other.hash != model.hash
+
+
+def test_save_load_gives_identical_predictions(model, data, tmp_path):
+    layout, d = data
+    path = model.save(tmp_path / "m.affexp")
+    loaded = AffordanceModel.load(path, layout=layout)
+    assert loaded.hash == model.hash and loaded.actions == model.actions
+    for a in model.actions:
+        for x, y in zip(model.predict_action(a, d["entities"]), loaded.predict_action(a, d["entities"])):
+            np.testing.assert_array_equal(x, y)
+    assert loaded.summary() == model.summary()
+
+
+def test_truncated_altered_or_foreign_files_are_one_line_errors(model, tmp_path):
+    path = model.save(tmp_path / "m.affexp")
+    blob = path.read_bytes()
+    (tmp_path / "short.affexp").write_bytes(blob[:-10])
+    with pytest.raises(DataError, match="truncated"):
+        AffordanceModel.load(tmp_path / "short.affexp")
+    flipped = bytearray(blob)
+    flipped[-100] ^= 0xFF
+    (tmp_path / "bad.affexp").write_bytes(bytes(flipped))
+    with pytest.raises(DataError, match="altered"):
+        AffordanceModel.load(tmp_path / "bad.affexp")
+    (tmp_path / "x.affexp").write_bytes(b"PK\x03\x04 not a model")
+    with pytest.raises(DataError, match="not an affexp model") as err:
+        AffordanceModel.load(tmp_path / "x.affexp")
+    assert "\n" not in str(err.value)
+    with pytest.raises(DataError, match="does not exist"):
+        AffordanceModel.load(tmp_path / "missing.affexp")
+
+
+def test_a_different_feature_layout_is_refused(model, tmp_path):
+    path = model.save(tmp_path / "m.affexp")
+    with pytest.raises(DataError, match="feature layout"):
+        AffordanceModel.load(path, layout=thesis_layout(grid=9, bins=3))
+
+
+def test_an_action_without_any_effect_is_one_class(data):
+    layout, d = data
+    effects = np.array(d["effects"])
+    lift = d["actions"] == "lift"
+    effects[lift] = 0.0
+    model = fit_affordance_model(d["entities"], effects, d["actions"], layout, clusterer=CLUSTERER,
+                                 classifier=CLASSIFIER, settings=SETTINGS, seed=0)
+    m = model["lift"]
+    assert m.n_classes == 1 and m.relevant_effect.size == 0 and m.relevant_entity.size == 0
+    ids, eff = model.predict_action("lift", d["entities"][:4])
+    assert ids.tolist() == [0, 0, 0, 0] and not eff.any()
+    assert model.report["actions"]["lift"]["relevant_effect_fraction"] == 0.0
+
+
+def test_report_and_summary(model):
+    r = model.report["actions"]["lift"]
+    assert sum(r["class_sizes"]) == r["instances"] == 30
+    assert np.array(r["confusion"]).sum() == r["n_test"] > 0
+    assert 0.0 <= r["accuracy"] <= 1.0
+    text = model.summary()
+    assert "lift" in text and "10.86 %" in text  # the thesis' figure is printed alongside
+    metrics = model.metrics()
+    assert metrics["n_classes/lift"] == model["lift"].n_classes
+    assert metrics["relevant_effect_fraction/drop"] == pytest.approx(model["drop"].relevant_effect.size / model.layout.n_features)
+
+
+def _dataset(layout, d):
+    scenes = [Scene(objects=(SceneObject("box" if b else "sphere", (0.2, 0.2, 0.2) if b else (0.2,), (x, y)),))
+              for b, (x, y) in zip(d["box"], d["cells"] * 0.1)]
+    return SimpleNamespace(layout=layout, entities=d["entities"], effects=d["effects"], actions=d["actions"],
+                           hash="test", scenes=scenes, setting=np.arange(len(scenes)))
+
+
+def test_learn_stage_saves_marks_complete_and_reuses(data, tmp_path, monkeypatch):
+    from affexp.data import Dataset
+
+    layout, d = data
+    scenes = _dataset(layout, d).scenes
+    ds = Dataset.from_arrays(tmp_path / "dataset", layout, d["entities"], d["effects"], d["actions"], scenes=scenes)
+    tmp_path = tmp_path / "learn"
+    tracker = Tracker.disabled()
+    first = learn(ds, SETTINGS, CLUSTERER, CLASSIFIER, 0, tmp_path, tracker=tracker)
+    assert is_complete(tmp_path) and (tmp_path / MODEL_FILE).is_file()
+
+    def no_refit(*args, **kwargs):
+        raise AssertionError("a complete stage directory must be loaded, not refitted")
+
+    monkeypatch.setattr("affexp.stages.learn.fit_affordance_model", no_refit)
+    second = learn(ds, SETTINGS, CLUSTERER, CLASSIFIER, 0, tmp_path, tracker=tracker)
+    assert second.hash == first.hash
+
+
+def test_learn_stage_logs_to_mlflow(data, tmp_path):
+    pytest.importorskip("mlflow")
+    layout, d = data
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    tracker = Tracker.start(uri, "learn-test")
+    model = learn(_dataset(layout, d), dict(SETTINGS, register_model=True, model_name="affexp-test"),
+                  CLUSTERER, CLASSIFIER, 0, tmp_path / "stage", tracker=tracker)
+    run = tracker.client.get_run(tracker.run_id)
+    assert run.data.metrics["learn/n_classes/lift"] == model["lift"].n_classes
+    assert "learn/accuracy/move-forward" in run.data.metrics
+    arts = {a.path for a in tracker.client.list_artifacts(tracker.run_id, "model")}
+    assert "model/model.affexp" in arts
+    figs = {a.path for a in tracker.client.list_artifacts(tracker.run_id, "learn")}
+    assert {"learn/relevant_effect_cells.png", "learn/effect_classes_lift.png", "learn/report.json"} <= figs
+    assert run.data.tags["learn.registered_model"] == "affexp-test/1"
+    local = tracker.client.download_artifacts(tracker.run_id, "model/model.affexp", str(tmp_path))
+    assert AffordanceModel.load(local).hash == model.hash
+
+
+def test_figures_have_a_panel_per_action_and_grid_kind(model, data):
+    from affexp.learning import figures
+
+    layout, d = data
+    fig = figures.relevant_cells(model, "entity")
+    assert len(fig.axes) == len(model.actions) * 5  # scan.min/max/mean, phi/theta histograms
+    assert figures.largest_classes(model, "lift", 2) == np.argsort(-model["lift"].class_sizes, kind="stable")[:2].tolist()
+    fig = figures.effect_classes(model, "lift", classes=[0, 1], positions=d["cells"] * 0.1, boxes=d["box"])
+    assert len(fig.axes) == 2 * 3
+
+
+def test_effect_bounds_contain_every_prediction(model, data):
+    layout, d = data
+    low, high = model.effect_bounds()
+    assert low.shape == high.shape == (layout.n_features,) and np.all(low <= 0) and np.all(high >= 0)
+    for a in model.actions:
+        _, eff = model.predict_action(a, d["entities"])
+        assert np.all(eff >= low - 1e-6) and np.all(eff <= high + 1e-6)
+    dense = np.array([model.prototype(a, k) for a in model.actions for k in range(model[a].n_classes)])
+    np.testing.assert_allclose(low, np.minimum(dense.min(axis=0), 0.0))
+    np.testing.assert_allclose(high, np.maximum(dense.max(axis=0), 0.0))
