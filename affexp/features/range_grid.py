@@ -47,9 +47,10 @@ from affexp.types import Observation
 #: Maximum possible change of the scalar features. The thesis' 5 % goal tolerance was
 #: ~8 cm of translation and 2.25 deg of rotation, i.e. 1.6 m and 45 deg; the tension
 #: maximum is the weight of the heaviest liftable box of the default scene sampler
-#: (~2 kg -> ~20 N) and should be kept in step with the simulator's object masses.
+#: (7 kg boxes, heavy enough to block the robot in DART -> 70 N) and should be kept in
+#: step with the sampler's box masses.
 DEFAULT_MAX_CHANGE: Mapping[str, float] = MappingProxyType(
-    {"translation": 1.6, "rotation": math.pi / 4, "tension": 20.0})
+    {"translation": 1.6, "rotation": math.pi / 4, "tension": 70.0})
 
 #: Observations transformed at once. The code is vectorised over a batch axis too, but
 #: measured on 180 x 180 scans one scan per chunk is fastest (3.0 ms/scan against 4.4 ms

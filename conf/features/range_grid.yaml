@@ -17,12 +17,13 @@ min_normals: 3
 # Maximum possible change of the scalar features: the 2 % relevance rule and the 5 %
 # goal tolerance are fractions of it. The thesis' 5 % tolerance was ~8 cm and 2.25 deg,
 # i.e. 1.6 m and 45 deg. Tension: the weight of the heaviest liftable box of the default
-# scene sampler (~2 kg -> ~20 N); keep it in step with the simulator's object masses.
+# scene sampler (conf/collect: boxes of 5-7 kg, heavy enough to block the robot in DART;
+# 7 kg x 9.81 = 69 N -> 70 N); keep it in step with the sampler's box masses.
 # (Distance features use the scanner's max_range, histogram bins 1.0.)
 max_change:
   translation: 1.6
   rotation: 0.7853981633974483  # pi / 4 to full precision, so the layout equals the code default
-  tension: 20.0
+  tension: 70.0
 # Relative range jump per pixel between neighbours taken as a depth discontinuity (a
 # silhouette): such pixels get no normal. 0.3 never cuts the grazing floor of the default
 # scanner, yet cuts an object 30 % (60 % at normal_step 2) nearer than what is behind it.

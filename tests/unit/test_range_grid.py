@@ -75,7 +75,7 @@ def test_max_changes(extractor: RangeGridExtractor) -> None:
     assert np.all(mc[layout.slice("scan.theta_hist")] == 1.0)
     assert mc[layout.index("encoder.translation")] == 1.6
     assert mc[layout.index("encoder.rotation")] == pytest.approx(math.radians(45))
-    assert mc[layout.index("crane.tension")] == 20.0
+    assert mc[layout.index("crane.tension")] == 70.0
     custom = RangeGridExtractor(max_change={"tension": 30.0}).fit(None).layout_
     assert custom.max_change[custom.index("crane.tension")] == 30.0
     assert custom.max_change[custom.index("encoder.translation")] == 1.6
