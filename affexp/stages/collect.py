@@ -1,0 +1,202 @@
+"""The interaction phase (thesis 6.1) as a resumable, parallel stage.
+
+``collect`` fills ``out_dir`` with chunks of consecutive settings, each written
+atomically by a worker; chunks already there and intact are kept, damaged ones are
+reported by name and collected again, and the finished dataset is identical (same hash)
+whatever the number of workers or interruptions. A lock file serialises jobs that share
+``out_dir`` (a sweep sharing the cache): the second one waits, then loads.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import logging
+import sys
+import time
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from affexp.collection.backends import run_jobs
+from affexp.collection.config import (
+    CollectConfig, check_seed, collect_settings_hash_parts, feat_key, plain, raw_key,
+)
+from affexp.collection.interaction import Timings
+from affexp.collection.replay import record_interactions
+from affexp.collection.worker import ChunkJob, ChunkResult, ReextractJob, run_chunk, run_reextract
+from affexp.data import chunks
+from affexp.data.dataset import Dataset
+from affexp.data.store import MANIFEST, chunk_plan, finalize
+from affexp.errors import DataError
+from affexp.recording import Recorder
+from affexp.stages.cache import is_complete, mark_complete
+from affexp.tracking import Tracker
+
+__all__ = ["collect", "collect_settings_hash_parts", "reextract_features"]
+
+log = logging.getLogger(__name__)
+
+
+@contextlib.contextmanager
+def _locked(out_dir: Path) -> Iterator[None]:
+    """Exclusive use of ``out_dir`` while writing it. Its own file, not ``stage_lock``'s
+    ``.lock``: a caller holding that one in this process must not deadlock against us."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with open(out_dir / ".collect.lock", "w") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            log.info("another job is writing %s; waiting for it", out_dir)
+            fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _actions_of(simulator_cfg: Mapping[str, Any]) -> tuple[str, ...]:
+    from affexp import registry
+    from affexp.types import ACTIONS
+
+    name, _ = registry.params_of(simulator_cfg)
+    return tuple(getattr(registry.load("simulator", name), "actions", ACTIONS))
+
+
+def _remove_temporaries(out_dir: Path) -> None:
+    """Half-written files of a killed run (safe: we hold the directory's lock)."""
+    for p in (out_dir / chunks.CHUNK_DIR).glob(".*.tmp") if (out_dir / chunks.CHUNK_DIR).exists() else ():
+        p.unlink(missing_ok=True)
+    for p in out_dir.glob(".*.tmp"):
+        p.unlink(missing_ok=True)
+
+
+def _pending(out_dir: Path, plan: Sequence[tuple[int, int]], rkey: str,
+             fkey: str) -> tuple[list[tuple[int, int]], list[str], int]:
+    """Chunks still to do, the names of damaged chunks found, and instances already done."""
+    todo, damaged, done = [], [], 0
+    for first, count in plan:
+        rp, fp = chunks.raw_path(out_dir, first, count), chunks.feat_path(out_dir, first, count)
+        if not (rp.exists() and fp.exists()):
+            todo.append((first, count))  # never finished (killed between the two files, or not started)
+            continue
+        try:
+            raw, _ = chunks.check_chunk(out_dir, first, count, rkey, fkey)
+        except DataError as exc:
+            log.warning("re-collecting %s: %s", rp.stem, exc)
+            damaged.append(rp.stem)
+            todo.append((first, count))
+            continue
+        done += raw.n_instances + sum(len(s["dropped"]) for s in raw.settings)
+    return todo, damaged, done
+
+
+def _run(fn: Any, jobs: Sequence[Any], cfg: CollectConfig, total: int, initial: int, progress: bool,
+         desc: str) -> tuple[list[ChunkResult], float]:
+    from tqdm.auto import tqdm
+
+    results: list[ChunkResult] = []
+    start = time.perf_counter()
+    with tqdm(total=total, initial=initial, unit="inst", desc=desc, file=sys.stderr, disable=not progress,
+              dynamic_ncols=True, smoothing=0.1) as bar:
+        for res in run_jobs(fn, jobs, backend=cfg.backend, workers=cfg.workers, ray_address=cfg.ray_address):
+            results.append(res)
+            bar.update(sum(res.instances.values()) + sum(res.dropped.values()))
+    return results, time.perf_counter() - start
+
+
+def _report(tracker: Tracker, dataset: Dataset, results: Sequence[ChunkResult], seconds: float,
+            extra: Mapping[str, float]) -> dict[str, float]:
+    m = dataset.manifest
+    metrics: dict[str, float] = {"instances": len(dataset), "settings": m["n_settings"], "dropped": m["dropped_total"],
+                                 "resamples": m["resamples"], "features": m["n_features"], **extra}
+    for action, n in m["counts"].items():
+        metrics[f"instances/{action}"] = n
+    for action, n in m["dropped"].items():
+        metrics[f"dropped/{action}"] = n
+    new = sum(sum(r.instances.values()) for r in results)
+    if results and seconds > 0:
+        metrics["instances_per_s"] = new / seconds
+        metrics["seconds"] = seconds
+        t = Timings()
+        for r in results:
+            t.add(r.timings)
+        for k, v in t.as_dict().items():
+            metrics[f"worker_seconds/{k}"] = v
+        metrics["worker_cpu_seconds"] = sum(r.cpu_seconds for r in results)
+    tracker.log_metrics(metrics, prefix="collect/")
+    tracker.log_artifact(dataset.root / MANIFEST, "collect")
+    return metrics
+
+
+def collect(settings: Mapping[str, Any], simulator_cfg: Mapping[str, Any], features_cfg: Mapping[str, Any],
+            seed: int, out_dir: Path, *, tracker: Tracker, recorder: Recorder, progress: bool = True) -> Dataset:
+    """Collect ``settings.settings`` settings into ``out_dir`` (resuming), or load them."""
+    cfg = CollectConfig.from_config(settings)
+    simulator_cfg, features_cfg = plain(simulator_cfg), plain(features_cfg)
+    parts = collect_settings_hash_parts(settings, simulator_cfg, features_cfg, check_seed(seed))
+    out_dir = Path(out_dir)
+    with _locked(out_dir):
+        if is_complete(out_dir):
+            dataset = Dataset.load(out_dir)
+            _report(tracker, dataset, [], 0.0, {"cached": 1})
+            record_interactions(dataset, simulator_cfg, recorder, cfg.record_interactions)
+            return dataset
+        _remove_temporaries(out_dir)
+        rkey, fkey = raw_key(parts), feat_key(features_cfg)
+        plan = chunk_plan(cfg.settings, cfg.chunk_size)
+        todo, damaged, done = _pending(out_dir, plan, rkey, fkey)
+        jobs = [ChunkJob(str(out_dir), f, c, parts["seed"], simulator_cfg, features_cfg, cfg.sampler, rkey, fkey)
+                for f, c in todo]
+        total = cfg.settings * len(_actions_of(simulator_cfg))
+        results, seconds = _run(run_chunk, jobs, cfg, total, done, progress, "collect")
+        t = time.perf_counter()
+        finalize(out_dir, plan, {"seed": parts["seed"], "config": parts})
+        dataset = Dataset.load(out_dir)
+        mark_complete(out_dir, {"hash": dataset.hash, "instances": len(dataset)})
+        finalize_seconds = time.perf_counter() - t
+    _report(tracker, dataset, results, seconds,
+            {"cached": 0, "resumed_chunks": len(plan) - len(todo), "repaired_chunks": len(damaged),
+             "workers": cfg.workers, "finalize_seconds": finalize_seconds})
+    record_interactions(dataset, simulator_cfg, recorder, cfg.record_interactions)
+    return dataset
+
+
+def reextract_features(source: Dataset | Path, features_cfg: Mapping[str, Any], out_dir: Path, *,
+                       workers: int = 1, backend: str = "joblib", tracker: Tracker | None = None,
+                       progress: bool = True) -> Dataset:
+    """Compute the features of ``features_cfg`` from ``source``'s stored raw data into
+    ``out_dir``, without simulating. Raw chunks are hard-linked, not copied.
+
+    With a deterministic extractor the result is identical (same hash) to collecting
+    with ``features_cfg`` in the first place, so ``out_dir`` may be the ``stage_dir`` of
+    ``collect_settings_hash_parts(..., features_cfg, ...)`` and later runs find it.
+    """
+    src = source if isinstance(source, Dataset) else Dataset.load(source)
+    if not src.manifest.get("has_raw", True):
+        raise DataError(f"dataset {src.root} holds no raw sensor data to re-extract features from")
+    features_cfg = plain(features_cfg)
+    out_dir = Path(out_dir)
+    tracker = tracker or Tracker.disabled()
+    config = dict(src.manifest.get("config", {}))
+    if config:
+        config["features"] = features_cfg
+    cfg = CollectConfig(settings=src.manifest["n_settings"], chunk_size=1, workers=workers, backend=backend,
+                        record_interactions=0, sampler={})
+    with _locked(out_dir):
+        if not is_complete(out_dir):
+            _remove_temporaries(out_dir)
+            plan = [(int(c["first"]), int(c["count"])) for c in src.manifest["chunks"]]
+            fkey = feat_key(features_cfg)
+            todo, _, done = _pending(out_dir, plan, src.chunks()[0][0].key, fkey)
+            jobs = [ReextractJob(str(src.root), str(out_dir), f, c, features_cfg, fkey) for f, c in todo]
+            results, seconds = _run(run_reextract, jobs, cfg, len(src) + src.manifest["dropped_total"], done,
+                                    progress, "re-extract")
+            extra = {k: v for k, v in src.manifest.items() if k in ("seed",)}
+            finalize(out_dir, plan, {**extra, "config": config, "derived_from": src.hash})
+            dataset = Dataset.load(out_dir)
+            mark_complete(out_dir, {"hash": dataset.hash, "instances": len(dataset)})
+        else:
+            dataset, results, seconds = Dataset.load(out_dir), [], 0.0
+    _report(tracker, dataset, results, seconds, {"reextracted": 1})
+    return dataset

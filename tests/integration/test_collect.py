@@ -1,0 +1,243 @@
+"""The collect stage end to end, on the kinematic simulator with a small scanner."""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from affexp import registry
+from affexp.data import Dataset, effect_of
+from affexp.data.records import as_features
+from affexp.errors import MissingExtraError
+from affexp.recording import Recorder
+from affexp.stages.cache import stage_lock
+from affexp.stages.collect import collect, collect_settings_hash_parts, reextract_features
+from affexp.tracking import Tracker
+
+CONF = Path(__file__).parents[2] / "conf"
+
+
+def load(path: Path) -> dict[str, Any]:
+    node = yaml.safe_load(path.read_text())
+    node.pop("defaults", None)
+    return node
+
+
+def collect_cfg(**changes: Any) -> dict[str, Any]:
+    cfg = load(CONF / "collect" / "default.yaml")
+    cfg.update(load(CONF / "collect" / "debug.yaml"))
+    cfg.update(changes)
+    return cfg
+
+
+def simulator_cfg() -> dict[str, Any]:
+    cfg = load(CONF / "simulator" / "kinematic.yaml")
+    cfg["scanner"].update(rows=24, cols=24)
+    return cfg
+
+
+def features_cfg(cells: int = 4) -> dict[str, Any]:
+    cfg = load(CONF / "features" / "range_grid.yaml")
+    cfg["grid"] = [cells, cells]
+    return cfg
+
+
+def run(out: Path, settings: dict[str, Any] | None = None, features: dict[str, Any] | None = None,
+        **kwargs: Any) -> Dataset:
+    kwargs.setdefault("tracker", Tracker.disabled())
+    kwargs.setdefault("recorder", Recorder.disabled())
+    return collect(settings or collect_cfg(), simulator_cfg(), features or features_cfg(), 0, out,
+                   progress=False, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Dataset:
+    """An uninterrupted single-worker collection of 8 settings."""
+    return run(tmp_path_factory.mktemp("ref") / "d", collect_cfg(settings=8, chunk_size=3))
+
+
+def test_manifest_counts_match_the_data(reference: Dataset) -> None:
+    ds, m = reference, reference.manifest
+    assert m["n_settings"] == len(ds.scenes) == 8
+    assert m["n_instances"] == len(ds) == ds.entities.shape[0] == ds.effects.shape[0]
+    for action in registry.load("simulator", "kinematic").actions:
+        assert m["counts"][action] + m["dropped"].get(action, 0) == 8
+        assert len(ds.indices(action)) == m["counts"][action] == int((ds.actions == action).sum())
+    assert set(ds.setting.tolist()) == set(range(8))
+    assert ds.entities.shape[1] == ds.layout.n_features == m["n_features"]
+    assert m["seed"] == 0 and m["config"]["settings"] == 8
+    ds.verify()
+
+
+def test_effect_is_after_minus_before_exactly(reference: Dataset) -> None:
+    extractor = registry.build("features", features_cfg()).fit([reference.raw(0)[0]])
+    for i in range(len(reference)):
+        before, after = reference.raw(i)
+        f_before, f_after = as_features(extractor.transform([before, after]))
+        assert np.array_equal(reference.entities[i], f_before)
+        assert np.array_equal(reference.effects[i], effect_of(f_before, f_after))
+        assert np.array_equal(reference.effects[i], f_after - f_before)
+    # one entity per setting: every action starts from the same perception
+    for s in range(len(reference.scenes)):
+        rows = reference.entities[reference.setting == s]
+        assert np.all(rows == rows[0])
+
+
+def test_instances_carry_raw_data_and_ground_truth(reference: Dataset) -> None:
+    before, after = reference.raw(int(reference.indices("move-forward")[0]))
+    assert before.ranges.shape == after.ranges.shape == (24, 24) and before.ranges.dtype == np.float32
+    assert after.translation > 0 or reference.outcomes[0]["touched"]
+    lifts = [reference.outcomes[i] for i in reference.indices("lift")]
+    assert all({"robot", "objects", "held", "unstable"} <= set(o) for o in lifts)
+    assert not any(o["unstable"] for o in reference.outcomes)
+
+
+def test_one_and_two_workers_give_the_same_dataset(reference: Dataset, tmp_path: Path) -> None:
+    two = run(tmp_path / "two", collect_cfg(settings=8, chunk_size=2, workers=2))
+    assert two.hash == reference.hash
+    assert np.array_equal(two.effects, reference.effects)
+
+
+def test_ray_backend_gives_the_same_dataset(reference: Dataset, tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    ds = run(tmp_path / "ray", collect_cfg(settings=8, chunk_size=3, workers=2, backend="ray"))
+    assert ds.hash == reference.hash
+
+
+def test_ray_backend_without_ray_says_what_to_install(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # makes `import ray` fail
+    with pytest.raises(MissingExtraError, match=r"pip install affexp\[ray\]"):
+        run(tmp_path / "d", collect_cfg(backend="ray", workers=2))
+
+
+def test_a_complete_dataset_is_loaded_not_recollected(reference: Dataset) -> None:
+    before = {p: p.stat().st_mtime_ns for p in (reference.root / "chunks").iterdir()}
+    with stage_lock(reference.root):  # as the pipeline calls it
+        again = run(reference.root, collect_cfg(settings=8, chunk_size=3))
+    assert again.hash == reference.hash
+    assert {p: p.stat().st_mtime_ns for p in (reference.root / "chunks").iterdir()} == before
+
+
+def test_a_truncated_chunk_is_reported_and_recollected(reference: Dataset, tmp_path: Path,
+                                                       caplog: pytest.LogCaptureFixture) -> None:
+    first = run(tmp_path / "d", collect_cfg(settings=8, chunk_size=3))
+    victim = sorted((first.root / "chunks").glob("*.raw"))[1]
+    victim.write_bytes(victim.read_bytes()[:1000])
+    (first.root / "COMPLETE").unlink()
+    with pytest.raises(Exception, match=victim.name):
+        Dataset.load(first.root)
+    with caplog.at_level(logging.WARNING, logger="affexp.stages.collect"):
+        again = run(first.root, collect_cfg(settings=8, chunk_size=3))
+    assert victim.stem in caplog.text and "truncated" in caplog.text
+    assert again.hash == reference.hash
+
+
+def test_a_different_chunk_size_resumes_into_the_same_dataset(reference: Dataset, tmp_path: Path) -> None:
+    part = run(tmp_path / "d", collect_cfg(settings=8, chunk_size=4))
+    (part.root / "COMPLETE").unlink()
+    assert run(part.root, collect_cfg(settings=8, chunk_size=3)).hash == reference.hash
+
+
+_CHILD = textwrap.dedent("""
+    import sys, yaml
+    from pathlib import Path
+    from affexp.stages.collect import collect
+    from affexp.tracking import Tracker
+    from affexp.recording import Recorder
+    args = yaml.safe_load(sys.argv[1])
+    collect(args["collect"], args["simulator"], args["features"], 0, Path(args["out"]),
+            tracker=Tracker.disabled(), recorder=Recorder.disabled(), progress=False)
+""")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["kill-9", "ctrl-c"])
+def test_resume_after_an_interruption_gives_the_same_hash(reference: Dataset, tmp_path: Path, sig: int) -> None:
+    out = tmp_path / "d"
+    settings = collect_cfg(settings=8, chunk_size=1)
+    args = yaml.safe_dump({"collect": settings, "simulator": simulator_cfg(), "features": features_cfg(),
+                           "out": str(out)})
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, args], env={**os.environ, "PYTHONHASHSEED": "0"})
+    chunk_dir = out / "chunks"
+    # interrupt as soon as some (not all) chunks are on disk
+    while child.poll() is None and len(list(chunk_dir.glob("*.feat")) if chunk_dir.exists() else []) < 2:
+        time.sleep(0.005)
+    assert child.poll() is None, f"the child exited by itself (status {child.returncode}) before the interruption"
+    child.send_signal(sig)
+    child.wait()
+    assert 0 < len(list(chunk_dir.glob("*.feat"))) < 8
+    resumed = run(out, settings)
+    assert resumed.hash == reference.hash
+    resumed.verify()
+
+
+def test_reextracting_features_equals_collecting_with_them(reference: Dataset, tmp_path: Path) -> None:
+    other = features_cfg(cells=2)
+    parts = collect_settings_hash_parts(collect_cfg(settings=8), simulator_cfg(), other, 0)
+    assert parts != collect_settings_hash_parts(collect_cfg(settings=8), simulator_cfg(), features_cfg(), 0)
+    re = reextract_features(reference, other, tmp_path / "re", progress=False)
+    fresh = run(tmp_path / "fresh", collect_cfg(settings=8, chunk_size=3), features=other)
+    assert re.layout.n_features == fresh.layout.n_features != reference.layout.n_features
+    assert re.hash == fresh.hash != reference.hash
+    assert np.array_equal(re.effects, fresh.effects)
+    assert re.manifest["derived_from"] == reference.hash
+    assert np.array_equal(re.raw(3)[1].ranges, reference.raw(3)[1].ranges)
+
+
+def test_hash_parts_ignore_how_the_data_is_computed() -> None:
+    a = collect_settings_hash_parts(collect_cfg(workers=1, chunk_size=2), simulator_cfg(), features_cfg(), 0)
+    b = collect_settings_hash_parts(collect_cfg(workers=2, chunk_size=5, backend="ray", record_interactions=0),
+                                    simulator_cfg(), features_cfg(), 0)
+    assert a == b
+    assert a != collect_settings_hash_parts(collect_cfg(), simulator_cfg(), features_cfg(), 1)
+
+
+class FakeClient:
+    """Stands in for MlflowClient: records what the tracker sends."""
+
+    def __init__(self) -> None:
+        self.metrics: dict[str, float] = {}
+        self.artifacts: list[tuple[str, str | None]] = []
+
+    def log_batch(self, run_id: str, metrics: Any = (), params: Any = (), tags: Any = ()) -> None:
+        self.metrics.update({m.key: m.value for m in metrics})
+
+    def log_artifact(self, run_id: str, path: str, artifact_path: str | None = None) -> None:
+        self.artifacts.append((Path(path).name, artifact_path))
+
+
+def test_metrics_manifest_and_recording_are_logged(tmp_path: Path) -> None:
+    client = FakeClient()
+    recorder = Recorder.to_file(tmp_path / "collect.rrd")
+    ds = run(tmp_path / "d", collect_cfg(record_interactions=3), tracker=Tracker(client, "run"), recorder=recorder)
+    recorder.flush()
+    m = client.metrics
+    assert m["collect/instances"] == len(ds) and m["collect/dropped"] == ds.manifest["dropped_total"]
+    for action, n in ds.manifest["counts"].items():
+        assert m[f"collect/instances/{action}"] == n
+    assert m["collect/instances_per_s"] > 0 and m["collect/cached"] == 0
+    assert ("manifest.json", "collect") in client.artifacts
+    assert (tmp_path / "collect.rrd").stat().st_size > 10_000
+
+
+@pytest.mark.dart
+def test_dart_datasets_do_not_depend_on_chunking_or_workers(tmp_path: Path) -> None:
+    """DART keeps no state across resets that could leak from one setting into the next."""
+    if "dart" not in registry.available("simulator"):
+        pytest.skip("the affexp-dart plugin is not installed")
+    sim = load(CONF.parent / "plugins" / "affexp-dart" / "affexp_dart" / "conf" / "simulator" / "dart.yaml")
+    sim["scanner"].update(backend="analytic", rows=24, cols=24)
+    hashes = {collect(collect_cfg(settings=4, chunk_size=cs, workers=w), sim, features_cfg(), 0, tmp_path / f"{cs}-{w}",
+                      tracker=Tracker.disabled(), recorder=Recorder.disabled(), progress=False).hash
+              for cs, w in [(1, 1), (2, 2), (4, 1)]}
+    assert len(hashes) == 1

@@ -1,0 +1,159 @@
+"""The setting sampler: seeded, within its configured ranges, and resampled on rejection."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from affexp.collection.interaction import Timings, build_setting, interact
+from affexp.collection.sampler import SamplerConfig, sample_scene, setting_streams
+from affexp.errors import ConfigError
+from affexp.types import GroundTruth, Observation, Scene
+
+DEFAULT = Path(__file__).parents[2] / "conf" / "collect" / "default.yaml"
+
+
+def sampler_node(**changes: object) -> dict:
+    node = yaml.safe_load(DEFAULT.read_text())["sampler"]
+    node.update(changes)
+    return node
+
+
+@pytest.fixture(scope="module")
+def cfg() -> SamplerConfig:
+    return SamplerConfig.from_config(sampler_node())
+
+
+def scenes(cfg: SamplerConfig, n: int, seed: int = 0) -> list[Scene]:
+    return [sample_scene(setting_streams(seed, i)[0], cfg) for i in range(n)]
+
+
+def test_a_setting_depends_only_on_seed_and_index(cfg: SamplerConfig) -> None:
+    a = scenes(cfg, 20)
+    b = [sample_scene(setting_streams(0, i)[0], cfg) for i in reversed(range(20))][::-1]
+    assert [s.to_json() for s in a] == [s.to_json() for s in b]
+    assert len({s.to_json() for s in a}) == 20
+    assert scenes(cfg, 5, seed=1)[0].to_json() != a[0].to_json()
+    assert setting_streams(0, 3)[1] == setting_streams(0, 3)[1] != setting_streams(0, 4)[1]
+    assert 0 <= setting_streams(7, 9)[1] < 2**31
+
+
+def test_objects_follow_the_configured_shares_and_ranges(cfg: SamplerConfig) -> None:
+    sample = scenes(cfg, 3000)
+    empty = sum(not s.objects for s in sample) / len(sample)
+    boxes = [s.objects[0] for s in sample if s.objects and s.objects[0].shape == "box"]
+    spheres = [s.objects[0] for s in sample if s.objects and s.objects[0].shape == "sphere"]
+    loaded = [s.crane_load for s in sample if s.crane_load is not None]
+    assert abs(empty - cfg.p_empty) < 0.03
+    assert abs(len(boxes) / len(sample) - cfg.p_box) < 0.04
+    assert abs(len(loaded) / len(sample) - cfg.p_crane_loaded) < 0.04
+    assert all(len(s.objects) <= 1 for s in sample)
+
+    zone = cfg.magnet_zone
+    in_zone = [b for b in boxes if zone.x[0] <= b.position[0] <= zone.x[1] and zone.y[0] <= b.position[1] <= zone.y[1]]
+    # the zone is a sliver of the area, so almost all its boxes were put there on purpose
+    assert abs(len(in_zone) / len(boxes) - cfg.p_under_magnet) < 0.05
+    for b in boxes:
+        assert all(lo <= v <= hi for v, (lo, hi) in zip(b.size, cfg.box_size))
+        assert cfg.box_mass[0] <= b.mass <= cfg.box_mass[1]
+        assert math.radians(cfg.area.yaw_deg[0]) <= b.yaw <= math.radians(cfg.area.yaw_deg[1])
+    for s in spheres:
+        assert cfg.area.x[0] <= s.position[0] <= cfg.area.x[1] and cfg.area.y[0] <= s.position[1] <= cfg.area.y[1]
+        assert cfg.sphere_diameter[0] <= s.size[0] <= cfg.sphere_diameter[1]
+    assert all(load.shape == "box" and load.yaw == 0.0 for load in loaded)
+    # the area is the thesis' 1.2 m square in front of the robot
+    assert cfg.area.x[1] - cfg.area.x[0] == pytest.approx(1.2) and cfg.area.y[1] - cfg.area.y[0] == pytest.approx(1.2)
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"p_box": 0.9}, "must be 1"),
+    ({"p_crane_loaded": 1.5}, "p_crane_loaded"),
+    ({"colour": "red"}, "unknown key"),
+    ({"area": {"x": [1.0, 0.5], "y": [0, 1], "yaw_deg": [0, 0]}}, "area.x"),
+    ({"box": {"size": {"x": [0, 0.1], "y": [0.1, 0.2], "z": [0.1, 0.2]}, "mass": [1, 2]}}, "box.size.x"),
+])
+def test_bad_sampler_config_is_a_one_line_error(changes: dict, message: str) -> None:
+    with pytest.raises(ConfigError, match=message) as info:
+        SamplerConfig.from_config(sampler_node(**changes))
+    assert "\n" not in str(info.value)
+
+
+class RejectingSimulator:
+    """Rejects its first ``rejections`` scenes, like a simulator refusing an overlap."""
+
+    actions = ("move-forward",)
+
+    def __init__(self, rejections: int):
+        self.rejections = rejections
+        self.seen: list[Scene] = []
+
+    def reset(self, scene: Scene, seed: int = 0) -> None:
+        self.seen.append(scene)
+        if len(self.seen) <= self.rejections:
+            raise ConfigError("object 0 overlaps the robot")
+
+
+def test_rejected_scenes_are_resampled_deterministically(cfg: SamplerConfig) -> None:
+    sim = RejectingSimulator(rejections=3)
+    scene, sim_seed, resamples = build_setting(sim, cfg, seed=0, index=5, timings=Timings())
+    assert resamples == 3 and scene is sim.seen[-1] and len(sim.seen) == 4
+    assert len({s.to_json() for s in sim.seen}) == 4
+    again = RejectingSimulator(rejections=3)
+    assert build_setting(again, cfg, seed=0, index=5, timings=Timings())[0].to_json() == scene.to_json()
+    assert sim_seed == setting_streams(0, 5)[1]
+
+
+def test_endless_rejection_is_a_config_error() -> None:
+    cfg = SamplerConfig.from_config(sampler_node(max_resample=4))
+    sim = RejectingSimulator(rejections=10**6)
+    with pytest.raises(ConfigError, match="rejected 5 sampled scenes .*overlaps the robot"):
+        build_setting(sim, cfg, seed=0, index=0, timings=Timings())
+    assert len(sim.seen) == 5
+
+
+def test_sampled_scenes_round_trip_through_their_dict(cfg: SamplerConfig) -> None:
+    for s in scenes(cfg, 50):
+        assert Scene.from_dict(s.to_dict()) == s
+    assert np.isfinite([o.mass for s in scenes(cfg, 50) for o in s.objects]).all()
+
+
+class WobblySimulator:
+    """Accepts every scene; ``lift`` blows up, the other actions change the tension."""
+
+    actions = ("move-forward", "lift", "drop")
+
+    def __init__(self) -> None:
+        self.tension = 0.0
+        self.restores = 0
+
+    def reset(self, scene: Scene, seed: int = 0) -> None:
+        self.tension = 0.0
+
+    def save_state(self) -> float:
+        return self.tension
+
+    def restore_state(self, state: float) -> None:
+        self.tension = state
+        self.restores += 1
+
+    def act(self, action: str) -> GroundTruth:
+        self.tension += 1.0 + self.actions.index(action)
+        return GroundTruth((0.0, 0.0, 0.0), (), unstable=action == "lift",
+                           unstable_reason="velocity exploded" if action == "lift" else "")
+
+    def observe(self) -> Observation:
+        return Observation(np.full((2, 2), 8.0), np.zeros(2), np.zeros(2), 8.0, 0.0, 0.0, self.tension)
+
+
+def test_unstable_instances_are_dropped_and_every_action_starts_from_the_same_state(cfg: SamplerConfig) -> None:
+    sim = WobblySimulator()
+    raw = interact(sim, cfg, seed=0, index=2, actions=sim.actions, timings=Timings())
+    assert [a for a, _, _ in raw.afters] == ["move-forward", "drop"]
+    assert raw.dropped == [{"action": "lift", "reason": "velocity exploded"}]
+    assert [obs.tension for _, obs, _ in raw.afters] == [1.0, 3.0]  # each from tension 0, not accumulated
+    assert sim.restores == 3 and raw.before.tension == 0.0
+    assert raw.before.ranges.dtype == np.float32  # stored form
