@@ -104,10 +104,15 @@ def validate_overrides(args: Sequence[str]) -> Any:
 def explain_compose_error(exc: BaseException) -> str:
     """Hydra's multi-line compose errors, condensed to the line a user needs."""
     msg = str(exc)
-    m = re.search(r"Could not find '([^/']+)/([^']+)'.*?Available options in '[^']+':(.*)", msg, re.S)
+    m = re.search(r"Could not find '(.+)/([^/']+)'", msg)
     if m:
-        options = ", ".join(x.strip() for x in m.group(3).split() if x.strip())
-        return f"unknown {m.group(1)} {m.group(2)!r}; available: {options}"
+        group, option = m.group(1).lstrip("/"), m.group(2)
+        avail = re.search(r"Available options in '[^']+':(.*?)(?:\n\s*\n|$)", msg, re.S)
+        options = ", ".join(x.strip() for x in avail.group(1).split()) if avail else "(none)"
+        hint = ""
+        if group == "hydra/launcher":
+            hint = "; launchers are optional extras: pip install 'affexp[joblib]' (or [submitit], [ray-launcher])"
+        return f"unknown {group} {option!r}; available: {options}{hint}"
     m = re.search(r"Could not override '([^']+)'", msg)
     if m:
         return f"unknown config key {m.group(1)!r}; check the spelling (or add a new key with +{m.group(1)}=...)"

@@ -19,7 +19,7 @@ from affexp.recording import Recorder
 from affexp.stages.cache import stage_dir, stage_lock
 from affexp.tracking import Tracker
 
-STAGES = ("collect", "learn", "plan", "execute")
+STAGES = ("collect", "learn", "plan", "execute", "sequences")
 
 
 def validate_config(cfg: DictConfig) -> None:
@@ -62,7 +62,9 @@ def _plain(node: Any, drop: tuple[str, ...] = ()) -> Any:
 def run_stages(cfg: DictConfig, output_dir: Path, *, tracker: Tracker, recorder: Recorder) -> dict[str, Any]:
     stages = list(cfg.stages)
     out: dict[str, Any] = {"stages": stages}
-    need_model = any(s in stages for s in ("learn", "plan", "execute"))
+    if cfg.get("sequences") is not None and "execute" in stages and "sequences" not in stages:
+        stages.append("sequences")  # experiment=macros adds the node; the stage follows execute
+    need_model = any(s in stages for s in ("learn", "plan", "execute", "sequences"))
     inputs = cfg.get("inputs") or {}
     dataset = model = None
     if "collect" in stages or (need_model and not inputs.get("model")):
@@ -72,11 +74,16 @@ def run_stages(cfg: DictConfig, output_dir: Path, *, tracker: Tracker, recorder:
     if need_model:
         model = _learn(cfg, dataset, tracker) if not inputs.get("model") else _load_model(inputs["model"], cfg)
         out["model_hash"] = model.hash
+        out["model_summary"] = model.summary()
     if "plan" in stages or "execute" in stages:
         from affexp.stages.evaluate import evaluate
 
         out.update(evaluate(cfg, model, output_dir, tracker=tracker, recorder=recorder,
                             execute="execute" in stages))
+    if "sequences" in stages:  # affordances of action sequences (experiment=macros)
+        from affexp.sequences.stage import run_sequences
+
+        out.update(run_sequences(cfg, model, output_dir, tracker=tracker))
     return out
 
 

@@ -62,6 +62,7 @@ class Tracker:
               tags: Mapping[str, str] | None = None, parent_run_id: str | None = None) -> "Tracker":
         from mlflow.tracking import MlflowClient
 
+        check_reachable(uri)
         client = MlflowClient(tracking_uri=uri)
         exp_id = ensure_experiment(client, experiment)
         all_tags = dict(tags or {})
@@ -132,6 +133,27 @@ class Tracker:
     def end(self, status: str = "FINISHED") -> None:
         if self.enabled:
             _retry(lambda: self.client.set_terminated(self.run_id, status=status))
+
+
+def check_reachable(uri: str, timeout: float = 3.0) -> None:
+    """Fail fast, in one line, when an MLflow server URI does not answer.
+
+    MLflow's own client retries for minutes before giving up; a sweep should not hang.
+    """
+    if not uri.startswith(("http://", "https://")):
+        return
+    import urllib.error
+    import urllib.request
+
+    try:
+        urllib.request.urlopen(uri.rstrip("/") + "/health", timeout=timeout)  # noqa: S310 - user's own server
+    except urllib.error.HTTPError:
+        return  # it answered (perhaps without /health): reachable
+    except (OSError, ValueError) as exc:
+        raise ConfigError(
+            f"MLflow server {uri} is unreachable ({getattr(exc, 'reason', exc)}); start it "
+            f"(mlflow server --host 127.0.0.1) or unset tracking.uri / MLFLOW_TRACKING_URI to use runs/mlflow.db"
+        ) from None
 
 
 def ensure_experiment(client: Any, name: str) -> str:

@@ -24,6 +24,13 @@ seed: 0
 stages: [collect, learn, plan, execute]
 cache_dir: ${oc.env:AFFEXP_CACHE,${hydra:runtime.cwd}/runs/cache}
 
+# Explicit earlier outputs to use instead of running (or finding in cache_dir) the stage:
+# dataset - a collect stage folder; model - a model.affexp file, a learn stage folder, an
+# MLflow run id (its "model" artifacts), runs:/<run id>[/<path>] or models:/<name>/<version>.
+inputs:
+  dataset: null
+  model: null
+
 tracking:
   # null -> $MLFLOW_TRACKING_URI if set, else sqlite:///<cwd>/runs/mlflow.db (embedded, no server).
   uri: null
