@@ -60,8 +60,13 @@ class Tracker:
     @classmethod
     def start(cls, uri: str, experiment: str, run_name: str | None = None,
               tags: Mapping[str, str] | None = None, parent_run_id: str | None = None) -> "Tracker":
+        import logging
+
         from mlflow.tracking import MlflowClient
 
+        # MLflow announces creating/upgrading the SQLite tables at INFO on every new store.
+        for name in ("mlflow.store.db.utils", "alembic"):
+            logging.getLogger(name).setLevel(logging.WARNING)
         check_reachable(uri)
         client = MlflowClient(tracking_uri=uri)
         exp_id = ensure_experiment(client, experiment)

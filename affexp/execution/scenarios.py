@@ -1,0 +1,158 @@
+"""Scenarios: a scene to start from and a goal to reach, from files or generators.
+
+A scenario file (YAML or JSON) is either a list of scenarios or a mapping with a
+``scenarios:`` list; each scenario is::
+
+    name: advance/box-ahead      # shown in tables and figures; default "scenario-<i>"
+    goal: advance                # a goal config name (conf/goal/<name>.yaml); default: cfg.goal
+    expect_plan: true            # optional: whether a plan should be found (the thesis' "no plan" cases)
+    scene: {objects: [...], crane_load: ...}   # affexp.types.Scene, the simulators' format
+    meta: {...}                  # optional free-form values copied to the results (e.g. a grid cell)
+
+``execute.scenarios`` names such a file: a file packaged in :mod:`affexp.scenarios`
+(``sample_plans``), a path, or a generator of :data:`GENERATORS` whose parameters are
+``execute.generators.<name>``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from affexp.errors import ConfigError
+from affexp.types import Scene, SceneObject
+
+_KEYS = {"name", "goal", "expect_plan", "scene", "meta"}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One start scene and the goal to plan for (None: the command line's ``cfg.goal``)."""
+
+    name: str
+    scene: Scene
+    goal: str | None = None
+    expect_plan: bool | None = None
+    meta: Mapping[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"name": self.name, "goal": self.goal, "scene": self.scene.to_dict()}
+        if self.expect_plan is not None:
+            d["expect_plan"] = self.expect_plan
+        if self.meta:
+            d["meta"] = dict(self.meta)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], index: int = 0, where: str = "scenario") -> "Scenario":
+        if not isinstance(d, Mapping):
+            raise ConfigError(f"{where}: scenario {index} must be a mapping with a 'scene', got {d!r}")
+        extra = set(d) - _KEYS
+        if extra:
+            raise ConfigError(f"{where}: scenario {index} has unknown key(s) {sorted(extra)}; known: {sorted(_KEYS)}")
+        expect = d.get("expect_plan")
+        if expect is not None and not isinstance(expect, bool):
+            raise ConfigError(f"{where}: scenario {index} expect_plan must be true or false, got {expect!r}")
+        goal = d.get("goal")
+        return cls(name=str(d.get("name") or f"scenario-{index}"),
+                   scene=Scene.from_dict(dict(d.get("scene") or {})),
+                   goal=None if goal is None else str(goal), expect_plan=expect,
+                   meta=dict(d.get("meta") or {}))
+
+
+def parse_scenarios(data: Any, where: str = "scenarios") -> list[Scenario]:
+    """Scenarios from the parsed content of a scenario file."""
+    if isinstance(data, Mapping):
+        if "scenarios" not in data:
+            raise ConfigError(f"{where}: a scenario file needs a top-level 'scenarios:' list")
+        data = data["scenarios"]
+    if not isinstance(data, Sequence) or isinstance(data, str) or not data:
+        raise ConfigError(f"{where}: expected a non-empty list of scenarios")
+    out = [Scenario.from_dict(d, i, where) for i, d in enumerate(data)]
+    names = [s.name for s in out]
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise ConfigError(f"{where}: scenario names must be unique; repeated: {dupes}")
+    return out
+
+
+def read_scenario_file(path: str | Path) -> list[Scenario]:
+    """Scenarios from a ``.yaml``/``.yml``/``.json`` file."""
+    path = Path(path)
+    import yaml
+
+    text = path.read_text()
+    try:
+        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+    except (ValueError, yaml.YAMLError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise ConfigError(f"scenario file {path} is not valid {path.suffix[1:] or 'YAML'}: {first}") from None
+    return parse_scenarios(data, str(path))
+
+
+def packaged_scenario_files() -> dict[str, Any]:
+    """Name -> resource of every scenario file shipped in :mod:`affexp.scenarios`."""
+    root = resources.files("affexp.scenarios")
+    return {p.name.rsplit(".", 1)[0]: p for p in root.iterdir()
+            if p.name.endswith((".yaml", ".yml", ".json"))}
+
+
+# ------------------------------------------------------------------ generators
+def robustness_grid(size: float = 0.15, mass: float = 1.0, spacing: float = 0.10,
+                    x: Sequence[float] = (0.40, 1.20), y: Sequence[float] = (-0.40, 0.40),
+                    goal: str = "advance") -> list[Scenario]:
+    """The thesis' figure 7.4: one cube on every node of a grid in front of the robot.
+
+    ``x`` and ``y`` are the inclusive ranges of the cube's centre (robot frame at the start,
+    metres), sampled every ``spacing``. Each scenario's ``meta`` holds its cell
+    (``x``, ``y``, ``row``, ``col``) so that the report can draw the grid map.
+    """
+    if not spacing > 0:
+        raise ConfigError(f"robustness_grid.spacing must be positive, got {spacing}")
+    if len(x) != 2 or len(y) != 2 or x[1] < x[0] or y[1] < y[0]:
+        raise ConfigError(f"robustness_grid.x and .y are [min, max] ranges, got x={list(x)} y={list(y)}")
+    xs = _steps(float(x[0]), float(x[1]), float(spacing))
+    ys = _steps(float(y[0]), float(y[1]), float(spacing))
+    out = []
+    for r, cx in enumerate(xs):
+        for c, cy in enumerate(ys[::-1]):  # column 0 is the leftmost (+y), as in the range image
+            cube = SceneObject("box", (size, size, size), (cx, cy), mass=mass)
+            out.append(Scenario(name=f"grid/x{cx:+.2f}/y{cy:+.2f}", scene=Scene((cube,)), goal=goal,
+                                meta={"x": cx, "y": cy, "row": r, "col": c}))
+    return out
+
+
+def _steps(lo: float, hi: float, step: float) -> list[float]:
+    n = int(np.floor((hi - lo) / step + 1e-9)) + 1
+    return [round(lo + i * step, 6) for i in range(n)]
+
+
+#: Scenario generators by name; ``execute.generators.<name>`` holds their keyword arguments.
+GENERATORS: dict[str, Callable[..., list[Scenario]]] = {"robustness_grid": robustness_grid}
+
+
+def load_scenarios(spec: str, generators: Mapping[str, Mapping[str, Any]] | None = None) -> list[Scenario]:
+    """Resolve ``execute.scenarios``: a generator name, a path, or a packaged file name."""
+    spec = str(spec)
+    if spec in GENERATORS:
+        params = dict((generators or {}).get(spec) or {})
+        try:
+            return GENERATORS[spec](**params)
+        except TypeError as exc:
+            raise ConfigError(f"execute.generators.{spec}: {exc}; fix the keys in conf/execute/") from None
+    path = Path(spec).expanduser()
+    if path.is_file():
+        return read_scenario_file(path)
+    packaged = packaged_scenario_files()
+    if spec in packaged:
+        res = packaged[spec]
+        with resources.as_file(res) as p:
+            return read_scenario_file(p)
+    raise ConfigError(f"execute.scenarios={spec!r} is no scenario file and no generator; use a path, one of "
+                      f"the packaged files {sorted(packaged)} or a generator {sorted(GENERATORS)}")

@@ -1,0 +1,45 @@
+"""The execute stage's settings (``cfg.execute``), checked once with one-line errors."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from affexp.errors import ConfigError
+from affexp.execution.monitor import MODES
+
+
+@dataclass(frozen=True)
+class ExecuteSettings:
+    """See ``conf/execute/default.yaml`` for what each value means and why it is the default."""
+
+    scenarios: str = "sample_plans"
+    monitor: str = "next"
+    replan: bool = False
+    max_replans: int = 2
+    record: bool = True
+    generators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    @classmethod
+    def from_config(cls, node: Mapping[str, Any] | None) -> "ExecuteSettings":
+        d = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node or {})
+        known = set(cls.__dataclass_fields__)
+        extra = set(d) - known
+        if extra:
+            raise ConfigError(f"unknown execute key(s) {sorted(extra)}; known: {sorted(known)}")
+        s = cls(**d)
+        if not isinstance(s.scenarios, str) or not s.scenarios:
+            raise ConfigError(f"execute.scenarios must be a file name, a path or a generator name, got {s.scenarios!r}")
+        if s.monitor not in MODES:
+            raise ConfigError(f"execute.monitor must be one of {', '.join(MODES)}, got {s.monitor!r}")
+        for key in ("replan", "record"):
+            if not isinstance(getattr(s, key), bool):
+                raise ConfigError(f"execute.{key} must be true or false, got {getattr(s, key)!r}")
+        if isinstance(s.max_replans, bool) or not isinstance(s.max_replans, int) or s.max_replans < 0:
+            raise ConfigError(f"execute.max_replans must be an integer >= 0, got {s.max_replans!r}")
+        if not isinstance(s.generators, Mapping):
+            raise ConfigError("execute.generators must map generator names to their parameters")
+        return s

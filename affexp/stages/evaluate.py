@@ -1,0 +1,177 @@
+"""The plan and execute stages: every scenario planned, executed, monitored and judged.
+
+Per scenario: reset the simulator to its scene (seed derived from ``cfg.seed`` and the
+scenario's index), perceive, plan with the learned model for the scenario's goal, then -
+when executing - run the plan with monitoring (and replanning if ``execute.replan``) and
+judge the outcome from the simulator's ground truth with the goal's ``success:``
+criteria. Writes ``results.jsonl`` (see ``docs/results_format.md``) into the job's output
+directory, logs per-goal summary metrics (``execute/<goal>/...``, or ``plan/...`` when
+only planning), the results table and a figure to MLflow, and the executions to rerun.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from affexp import registry
+from affexp.errors import ConfigError
+from affexp.execution.executor import ExecutionResult, Executor
+from affexp.execution.goal_files import GoalConfigs
+from affexp.execution.outcomes import Outcome, SuccessCriteria, judge
+from affexp.execution.recording import ExecutionRecorder
+from affexp.execution.replanning import make_replanner
+from affexp.execution.report import (format_results_table, grid_figure, is_grid, results_table,
+                                     scenarios_figure, summary_metrics)
+from affexp.execution.results import build_result, write_results
+from affexp.execution.scenarios import Scenario, load_scenarios
+from affexp.execution.settings import ExecuteSettings
+from affexp.recording import Recorder
+from affexp.simulators.spec import RobotSpec
+from affexp.tracking import Tracker
+from affexp.types import GroundTruth
+
+__all__ = ["evaluate", "format_results_table", "scenario_seed"]
+
+RESULTS_FILE = "results.jsonl"
+
+
+def scenario_seed(seed: int, index: int) -> int:
+    """The simulator seed of scenario ``index``: independent streams per scenario, reproducible,
+    below 2**31 (physics engines often take a signed 32-bit seed)."""
+    return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1, np.uint32)[0]) & 0x7FFFFFFF
+
+
+def _node(cfg: Any, key: str) -> Any:
+    value = cfg.get(key) if cfg is not None else None
+    if value is None:
+        raise ConfigError(f"the config has no {key!r} node; select one (e.g. {key}=...) or check conf/config.yaml")
+    return value
+
+
+def _plain(node: Any) -> Any:
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+
+
+class _Goals:
+    """Goal configs and success criteria of the scenarios, resolved (and checked) up front."""
+
+    def __init__(self, cfg: Any, scenarios: list[Scenario]):
+        self.files = GoalConfigs(cfg.get("goal"))
+        self.names = [self.files.name_of(s.goal) for s in scenarios]
+        self.configs = {n: self.files.get(s.goal) for n, s in zip(self.names, scenarios)}
+        self.criteria = {n: SuccessCriteria.from_config(c.get("success"), n) for n, c in self.configs.items()}
+
+
+def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker | None = None,
+             recorder: Recorder | None = None, execute: bool = True) -> dict[str, Any]:
+    """Plan (and execute) every scenario of ``cfg.execute.scenarios``; see the module docstring.
+
+    Returns ``{"results": [...], "results_file": str, "<stage>/<goal>/<metric>": float, ...}``.
+    """
+    tracker = tracker or Tracker.disabled()
+    settings = ExecuteSettings.from_config(_node(cfg, "execute"))
+    scenarios = load_scenarios(settings.scenarios, settings.generators)
+    goals = _Goals(cfg, scenarios)
+    sim_cfg = _node(cfg, "simulator")
+    robot = RobotSpec.from_config(_plain(sim_cfg.get("robot")) or None)
+    rec = ExecutionRecorder((recorder or Recorder.disabled()) if settings.record else Recorder.disabled(),
+                            model.layout)
+    sim = registry.build("simulator", sim_cfg)
+    try:
+        run = _Run(cfg, model, sim, settings, goals, robot, rec, execute)
+        results = [run.scenario(i, s, g) for i, (s, g) in enumerate(zip(scenarios, goals.names))]
+    finally:
+        sim.set_recorder(None)
+        sim.close()
+
+    output_dir = Path(output_dir)
+    path = write_results(output_dir / RESULTS_FILE, results)
+    stage = "execute" if execute else "plan"
+    metrics = summary_metrics(results)
+    _log(tracker, stage, results, metrics, path, output_dir, robot)
+    return {"results": results, "results_file": str(path), **{f"{stage}/{k}": v for k, v in metrics.items()}}
+
+
+class _Run:
+    """One evaluation: the simulator, extractor and executor reused over its scenarios."""
+
+    def __init__(self, cfg: Any, model: Any, sim: Any, settings: ExecuteSettings, goals: _Goals,
+                 robot: RobotSpec, rec: ExecutionRecorder, execute: bool):
+        self.model, self.sim, self.settings, self.goals, self.robot, self.rec = model, sim, settings, goals, robot, rec
+        self.execute = execute
+        self.planner_cfg = _node(cfg, "planner")
+        self.base_seed = int(cfg.get("seed", 0))
+        self.extractor = registry.build("features", _node(cfg, "features"))
+        self.executor = Executor(sim, self.extractor, model, settings.monitor, settings.max_replans, rec)
+
+    def _reset(self, i: int, scenario: Scenario, seed: int, label: str) -> GroundTruth:
+        self.sim.set_recorder(self.rec.start_scenario(i, label) if self.rec.enabled else None)
+        try:
+            return self.sim.reset(scenario.scene, seed=seed)
+        except ConfigError as exc:
+            raise ConfigError(f"scenario {i} ({scenario.name!r}): {exc}") from None
+
+    def scenario(self, i: int, scenario: Scenario, goal: str) -> dict[str, Any]:
+        """Reset, perceive, plan, execute and judge scenario ``i``: its results line."""
+        from affexp.stages.plan import plan as plan_stage
+
+        t0 = time.perf_counter()
+        seed = scenario_seed(self.base_seed, i)
+        start = self._reset(i, scenario, seed, scenario.name)
+        obs = self.sim.observe()
+        self.extractor.fit([obs])
+        if hasattr(self.model, "check_layout"):
+            self.model.check_layout(self.extractor.layout_)
+        entity = np.asarray(self.extractor.transform([obs])[0])
+        t1 = time.perf_counter()
+        goal_cfg, criteria = self.goals.configs[goal], self.goals.criteria[goal]
+        plan = plan_stage(self.model, entity, goal_cfg, self.planner_cfg,
+                          recorder=self.rec.base if self.rec.enabled else None)
+        t2 = time.perf_counter()
+        execution = outcome = None
+        baseline: tuple[ExecutionResult, Outcome | None] | None = None
+        if self.execute and plan.found:
+            execution, outcome = _execute(self.executor, plan, entity, start, criteria, self.robot, i)
+            if self.settings.replan:
+                baseline = (execution, outcome)
+                if execution.detections:  # otherwise replanning would change nothing
+                    start = self._reset(i, scenario, seed, f"{scenario.name} (replanning)")
+                    replanner = make_replanner(self.model, goal_cfg, self.planner_cfg)
+                    execution, outcome = _execute(self.executor, plan, entity, start, criteria, self.robot, i,
+                                                  replanner=replanner)
+            self.rec.log_text(f"scenario {i} {scenario.name}: success {None if outcome is None else outcome.success}")
+        t3 = time.perf_counter()
+        timings = {"perceive_s": t1 - t0, "plan_s": t2 - t1, "execute_s": t3 - t2, "total_s": t3 - t0,
+                   "replan_s": 0.0 if execution is None else sum(execution.replan_seconds)}
+        return build_result(i, scenario, goal, seed, plan, start, execution, outcome, timings,
+                            without_replan=baseline)
+
+
+def _execute(executor: Executor, plan: Any, entity: np.ndarray, start: GroundTruth,
+             criteria: SuccessCriteria | None, robot: RobotSpec, index: int,
+             replanner: Any = None) -> tuple[ExecutionResult, Outcome | None]:
+    result = executor.run(plan, entity, start, scenario=index, replanner=replanner)
+    outcome = None if criteria is None else judge(criteria, result.execution, robot)
+    return result, outcome
+
+
+def _log(tracker: Tracker, stage: str, results: list[dict[str, Any]], metrics: Mapping[str, float], path: Path,
+         output_dir: Path, robot: RobotSpec) -> None:
+    """Metrics, table, figure(s) and the results file to MLflow; the figures also next to the results."""
+    tracker.log_metrics(metrics, prefix=f"{stage}/")
+    tracker.log_table(results_table(results), f"{stage}/results_table.json")
+    tracker.log_artifact(path, stage)
+    figures = {"scenarios": scenarios_figure(results, (robot.length, robot.width), magnet_x=robot.magnet_x)}
+    if is_grid(results):
+        figures["robustness_grid"] = grid_figure(results, (robot.length, robot.width))
+    fig_dir = output_dir / "figures"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    for name, fig in figures.items():
+        fig.savefig(fig_dir / f"{stage}_{name}.png", dpi=120)
+        tracker.log_figure(fig, f"{stage}/{name}.png")

@@ -1,0 +1,392 @@
+"""Execution, monitoring, replanning and evaluation, end to end.
+
+Three kinds of tests:
+
+* a scripted predictor on the kinematic world, whose predictions are known exactly, pins
+  down the monitor's and the replanner's behaviour;
+* a model learned in the kinematic world (real collect + learn stages, small) checks
+  ``evaluate``: results.jsonl fields, determinism, plan-only jobs, MLflow logging, model refs;
+* a model learned in the DART world (marked ``dart``) checks the issue's acceptance tests:
+  a clear-scene advance and a centred-box lift reach their ground-truth criteria, the
+  monitor flags a world changed between planning and execution, replanning recovers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_module
+from omegaconf import OmegaConf
+
+from affexp import registry
+from affexp.errors import DataError
+from affexp.execution.executor import Executor
+from affexp.execution.goal_files import GoalConfigs
+from affexp.execution.outcomes import SuccessCriteria, judge
+from affexp.execution.replanning import make_replanner
+from affexp.execution.results import FIELDS, read_results
+from affexp.recording import Recorder
+from affexp.stages.collect import collect
+from affexp.stages.evaluate import evaluate, format_results_table
+from affexp.stages.learn import MODEL_FILE, learn
+from affexp.stages.model_ref import load_model_ref
+from affexp.stages.plan import plan as plan_stage
+from affexp.tracking import Tracker
+from affexp.types import ACTIONS, Plan, PlanStep, Scene, SceneObject
+
+SMALL_SCAN = ["simulator.scanner.rows=90", "simulator.scanner.cols=90"]
+
+
+def compose_cfg(overrides: list[str]):
+    # The DART plugin's configs are added explicitly: the search-path plugin that adds them
+    # for the app is found by scanning hydra_plugins, which editable installs may hide.
+    with initialize_config_module("affexp.conf", version_base="1.3"):
+        return compose("config", overrides=["hydra.searchpath=[pkg://affexp_dart.conf]", *overrides])
+
+
+def learned_model(cfg, root: Path):
+    quiet = Tracker.disabled()
+    ds = collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, root / "collect", tracker=quiet,
+                 recorder=Recorder.disabled(), progress=False)
+    return learn(ds, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, root / "learn", tracker=quiet)
+
+
+def scenario_file(tmp_path: Path, scenarios: list[dict]) -> str:
+    p = tmp_path / "scenarios.json"
+    p.write_text(json.dumps({"scenarios": scenarios}))
+    return str(p)
+
+
+CLEAR = {"objects": []}
+CENTRED_BOX = {"objects": [{"shape": "box", "size": [0.15, 0.15, 0.15], "position": [0.34, 0.0], "mass": 6.0}]}
+
+
+# ----------------------------------------------------------- scripted predictor
+class TranslationCounter:
+    """Predicts effect id = the encoder's translation in decimetres (rounded), whatever the
+    action, and a 0.4 m translation for move-forward.
+
+    A plan made on a clear floor predicts ids 0, 4, 8 for three forward moves; if a box
+    stops the robot, the id predicted for the next move no longer matches.
+    """
+
+    actions = ACTIONS
+
+    def __init__(self, layout):
+        self.layout = layout
+        self.t = layout.index("encoder.translation")
+
+    def predict_action(self, action, entities):
+        e = np.atleast_2d(entities)
+        ids = np.floor(e[:, self.t] / 0.1 + 0.5).astype(int)
+        eff = np.zeros_like(e, dtype=np.float64)
+        if action == "move-forward":
+            eff[:, self.t] = 0.4
+        return ids, eff
+
+
+def forward_plan(model, entity, n: int) -> Plan:
+    steps, e = [], np.asarray(entity, dtype=np.float64)
+    for _ in range(n):
+        ids, eff = model.predict_action("move-forward", e)
+        steps.append(PlanStep("move-forward", int(ids[0]), e + eff[0], eff[0]))
+        e = e + eff[0]
+    return Plan(True, tuple(steps))
+
+
+@pytest.fixture()
+def scripted():
+    sim = registry.build("simulator", {"name": "kinematic", "scanner": {"rows": 60, "cols": 60, "noise_sigma": 0.0}})
+    ext = registry.build("features", {"name": "range_grid", "grid": [30, 30]})
+    sim.reset(Scene())
+    ext.fit([sim.observe()])
+    return sim, ext, TranslationCounter(ext.layout_)
+
+
+def _start(sim, ext, scene):
+    gt = sim.reset(scene, seed=0)
+    return gt, ext.transform([sim.observe()])[0]
+
+
+def test_monitor_next_flags_the_step_after_a_blocked_move(scripted):
+    sim, ext, model = scripted
+    gt, e0 = _start(sim, ext, Scene())
+    plan = forward_plan(model, e0, 3)
+    assert plan.effect_ids == [0, 4, 8]
+    # the world changed after planning: a heavy box's near face is now 0.8 m ahead
+    box = SceneObject("box", (0.2, 0.2, 0.2), (0.90, 0.0), mass=6.0)
+    gt, _ = _start(sim, ext, Scene((box,)))
+    result = Executor(sim, ext, model, "next").run(plan, e0, gt)
+    assert result.execution.actions == ("move-forward",) * 3
+    assert result.monitor == ["ok", "failed", "ok"]  # after step 1 the translation is 0.575, not 0.8 m
+    (d,) = result.detections
+    assert (d.after_step, d.action, d.planned, d.observed) == (1, "move-forward", 8, 6)
+    crit = SuccessCriteria.from_config({"min_forward_displacement": 1.0}, "advance")
+    assert not judge(crit, result.execution).success
+
+
+def test_monitor_all_also_checks_the_final_state(scripted):
+    sim, ext, model = scripted
+    gt, e0 = _start(sim, ext, Scene())
+    plan = forward_plan(model, e0, 2)
+    box = SceneObject("box", (0.2, 0.2, 0.2), (0.95, 0.0), mass=6.0)
+    gt, _ = _start(sim, ext, Scene((box,)))
+    nxt = Executor(sim, ext, model, "next").run(plan, e0, gt)
+    assert nxt.monitor == ["ok", "ok"]  # "next" has nothing to compare after the last step
+    gt, _ = _start(sim, ext, Scene((box,)))
+    every = Executor(sim, ext, model, "all").run(plan, e0, gt)
+    assert every.monitor == ["ok", "failed"]
+    assert {d.action for d in every.detections} == set(ACTIONS)  # the scripted ids ignore the action
+
+
+def test_replanning_from_the_perceived_entity_keeps_the_achieved_effect(scripted):
+    sim, ext, model = scripted
+    goal = {"name": "advance", "effect": [{"feature": "encoder.translation", "target": 1.2, "tolerance": 0.15}]}
+    gt, e0 = _start(sim, ext, Scene())
+    plan = forward_plan(model, e0, 3)
+    box = SceneObject("box", (0.2, 0.2, 0.2), (1.025, 0.0), mass=6.0)  # the 2nd move is stopped after 0.3 m
+    gt, _ = _start(sim, ext, Scene((box,)))
+    calls = []
+    inner = make_replanner(model, goal, {"name": "bfs", "max_depth": 4})
+
+    def replanner(entity, achieved):
+        calls.append(float(achieved[model.t]))
+        return inner(entity, achieved)
+
+    result = Executor(sim, ext, model, "next", max_replans=1).run(plan, e0, gt, replanner=replanner)
+    # detection after the 2nd move (0.4 + 0.3 m): the replan knows 0.7 m are done, so one
+    # more predicted 0.4 m move reaches 1.2 +- 0.15 m (planning from zero would need three)
+    assert calls == [pytest.approx(0.7, abs=0.01)]
+    assert result.replans == 1
+    assert result.plans[1].actions == ["move-forward"]
+    assert [s.plan_index for s in result.steps] == [0, 0, 1]
+
+
+@pytest.mark.parametrize("budget, replans", [(0, 0), (2, 1)])
+def test_without_a_new_plan_the_robot_goes_on_with_the_old_one(scripted, budget, replans):
+    sim, ext, model = scripted
+    gt, e0 = _start(sim, ext, Scene())
+    plan = forward_plan(model, e0, 3)
+    gt, _ = _start(sim, ext, Scene((SceneObject("box", (0.2, 0.2, 0.2), (0.90, 0.0), mass=6.0),)))
+    unreachable = make_replanner(model, {"name": "far", "effect": [{"feature": "encoder.translation", "target": 5.0}]},
+                                 {"name": "bfs", "max_depth": 2})
+    result = Executor(sim, ext, model, "next", max_replans=budget).run(plan, e0, gt, replanner=unreachable)
+    assert result.replans == replans and not any(p.found for p in result.plans[1:])
+    assert result.execution.actions == tuple(plan.actions) and result.detections
+    assert [s.step for s in result.steps] == [0, 1, 2] and result.stopped == ""
+
+
+# ------------------------------------------------------ learned kinematic model
+KINEMATIC = ["simulator=kinematic", *SMALL_SCAN, "collect.settings=150", "collect.workers=1", "collect.chunk_size=50",
+             "collect.record_interactions=0", "planner.max_depth=3"]
+
+
+@pytest.fixture(scope="session")
+def kinematic(tmp_path_factory):
+    cfg = compose_cfg(KINEMATIC)
+    return cfg, learned_model(cfg, tmp_path_factory.mktemp("kinematic-model"))
+
+
+def with_scenarios(path_or_name: str, *extra: str):
+    return compose_cfg([*KINEMATIC, f"execute.scenarios={path_or_name}", *extra])
+
+
+def test_evaluate_sample_plans_writes_every_field_and_logs(kinematic, tmp_path):
+    cfg, model = kinematic
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    tracker = Tracker.start(uri, "test-execute")
+    rec = Recorder.to_file(tmp_path / "recording.rrd")
+    out = evaluate(cfg, model, tmp_path / "job", tracker=tracker, recorder=rec, execute=True)
+    rec.flush()
+    tracker.end()
+    results = read_results(out["results_file"])
+    assert results == out["results"] and len(results) == 12
+    for r in results:
+        assert set(FIELDS) <= set(r)
+        assert r["goal"] in ("advance", "approach", "lift", "stack")
+        assert len(r["predicted"]) == len(r["plan"])
+        assert r["executed"] == r["plan_found"]
+        assert len(r["monitor"]) == len(r["executed_actions"]) == len(r["trajectory"]) - 1
+        assert set(r["monitor"]) <= {"ok", "failed"}
+        assert (r["success"] is None) == (not r["executed"])
+        fs = r["final_state"]
+        assert {"x", "y", "yaw"} == set(fs["robot"]) and {"held", "touched", "objects"} <= set(fs)
+        n_objects = len(r["scene"]["objects"]) + (r["scene"]["crane_load"] is not None)
+        assert len(fs["objects"]) == n_objects
+        assert all({"shape", "size", "position", "yaw"} <= set(o) for o in fs["objects"])
+        assert r["timings"]["total_s"] >= r["timings"]["plan_s"] >= 0
+    assert out["execute/all/scenarios"] == 12
+    assert 0.0 <= out["execute/all/plan_found_rate"] <= 1.0
+    table = format_results_table(results)
+    assert "advance/clear" in table and "stack/box-left" in table
+    assert (tmp_path / "job" / "figures" / "execute_scenarios.png").stat().st_size > 10_000
+    assert (tmp_path / "recording.rrd").stat().st_size > 10_000
+
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(uri)
+    run = client.get_run(tracker.run_id)
+    assert "execute/advance/plan_found_rate" in run.data.metrics
+    logged = {a.path for a in client.list_artifacts(tracker.run_id, "execute")}
+    assert {"execute/results_table.json", "execute/scenarios.png", "execute/results.jsonl"} <= logged
+
+
+def test_clear_advance_succeeds_in_the_kinematic_world(kinematic, tmp_path):
+    cfg, model = kinematic
+    c = with_scenarios(scenario_file(tmp_path, [{"name": "clear", "goal": "advance", "scene": CLEAR}]))
+    (r,) = evaluate(c, model, tmp_path, execute=True)["results"]
+    assert r["plan"] == ["move-forward"] * 3
+    assert r["success"] is True and r["outcome"]["measures"]["forward"] == pytest.approx(1.2, abs=0.01)
+
+
+def test_same_config_and_seed_give_the_same_results(kinematic, tmp_path):
+    cfg, model = kinematic
+    f = scenario_file(tmp_path, [{"name": "clear", "scene": CLEAR},
+                                 {"name": "box", "goal": "lift", "scene": CENTRED_BOX}])
+    c = with_scenarios(f, "execute.monitor=all")
+    a = evaluate(c, model, tmp_path / "a", execute=True)["results"]
+    b = evaluate(c, model, tmp_path / "b", execute=True)["results"]
+    strip = [{k: v for k, v in r.items() if k != "timings"} for r in a]
+    assert strip == [{k: v for k, v in r.items() if k != "timings"} for r in b]
+    assert a[0]["goal"] == "advance"  # no goal in the scenario: cfg.goal
+
+
+def test_plan_only_has_plan_fields_and_null_success(kinematic, tmp_path):
+    cfg, model = kinematic
+    c = with_scenarios(scenario_file(tmp_path, [{"name": "clear", "goal": "advance", "scene": CLEAR}]))
+    out = evaluate(c, model, tmp_path, execute=False)
+    (r,) = out["results"]
+    assert r["plan_found"] and r["plan"] and not r["executed"] and r["success"] is None and r["monitor"] == []
+    assert "plan/advance/plan_found_rate" in out and not any(k.startswith("execute/") for k in out)
+
+
+def test_robustness_grid_map(kinematic, tmp_path):
+    cfg, model = kinematic
+    c = compose_cfg([*KINEMATIC, "experiment=robustness_grid", "planner.max_depth=3",
+                     "execute.generators.robustness_grid.x=[0.4,0.6]", "execute.generators.robustness_grid.y=[-0.1,0.1]"])
+    assert c.execute.scenarios == "robustness_grid" and c.goal.name == "advance"
+    out = evaluate(c, model, tmp_path, execute=True)
+    assert len(out["results"]) == 9
+    assert {(r["meta"]["row"], r["meta"]["col"]) for r in out["results"]} == {(i, j) for i in range(3) for j in range(3)}
+    assert (tmp_path / "figures" / "execute_robustness_grid.png").stat().st_size > 10_000
+
+
+def test_load_model_ref_from_file_folder_and_mlflow_run(kinematic, tmp_path):
+    cfg, model = kinematic
+    path = model.save(tmp_path / "m" / MODEL_FILE)
+    assert load_model_ref(str(path), cfg).hash == model.hash
+    assert load_model_ref(str(path.parent), cfg).hash == model.hash
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    tracker = Tracker.start(uri, "test-model-ref")
+    tracker.log_artifact(path, "model")
+    tracker.end()
+    run_cfg = OmegaConf.merge(cfg, {"tracking": {"uri": uri}})
+    assert load_model_ref(tracker.run_id, run_cfg).hash == model.hash
+    assert load_model_ref(f"runs:/{tracker.run_id}/model", run_cfg).hash == model.hash
+    with pytest.raises(DataError, match="no MLflow run"):
+        load_model_ref("0" * 32, run_cfg)
+    with pytest.raises(DataError, match="neither a model file"):
+        load_model_ref(str(tmp_path / "nothing-here"), run_cfg)
+
+
+# ------------------------------------------------------------- the DART world
+# 300 settings (the main job's size) at a 90 x 90 scan with the analytic ray caster, and
+# 8 effect classes per action (20 would leave a handful of instances each): about two
+# minutes on two cores, and enough for the model to tell a free move from a push.
+DART = ["simulator=dart", *SMALL_SCAN, "simulator.scanner.backend=analytic", "collect.settings=300",
+        "collect.workers=2", "collect.chunk_size=50", "collect.record_interactions=0", "clusterer.n_clusters=8",
+        # a detour around an obstacle (turn, forward, turn back, forward) takes 4 actions
+        "planner.max_depth=4"]
+
+
+@pytest.fixture(scope="session")
+def dart(tmp_path_factory):
+    pytest.importorskip("affexp_dart")
+    cfg = compose_cfg(DART)
+    return cfg, learned_model(cfg, tmp_path_factory.mktemp("dart-model"))
+
+
+def _dart_eval(dart, tmp_path, scenarios, *extra):
+    cfg, model = dart
+    c = compose_cfg([*DART, f"execute.scenarios={scenario_file(tmp_path, scenarios)}", *extra])
+    return evaluate(c, model, tmp_path, execute=True)["results"]
+
+
+@pytest.mark.dart
+def test_dart_clear_advance_and_centred_lift_reach_ground_truth(dart, tmp_path):
+    advance, lift = _dart_eval(dart, tmp_path, [{"name": "clear", "goal": "advance", "scene": CLEAR},
+                                                {"name": "centred", "goal": "lift", "scene": CENTRED_BOX}])
+    assert set(FIELDS) <= set(advance)
+    assert advance["plan_found"] and advance["success"] is True, advance["outcome"]
+    assert lift["plan_found"] and lift["plan"][-1] == "lift"
+    assert lift["success"] is True, lift["outcome"]
+    assert lift["final_state"]["held"] == 0
+
+
+def _plan_then_change(dart, goal: str, planned: Scene, actual: Scene, replan: bool):
+    """Plan in ``planned``, then execute (monitor ``all``) in ``actual``: the world changed."""
+    cfg, model = dart
+    sim = registry.build("simulator", cfg.simulator)
+    ext = registry.build("features", cfg.features)
+    goal_cfg = GoalConfigs(cfg.goal).get(goal)
+    try:
+        sim.reset(planned, seed=1)
+        obs = sim.observe()
+        e0 = ext.fit([obs]).transform([obs])[0]
+        plan = plan_stage(model, e0, goal_cfg, cfg.planner)
+        assert plan.found, f"no {goal} plan in the planning scene"
+        gt = sim.reset(actual, seed=1)
+        replanner = make_replanner(model, goal_cfg, cfg.planner) if replan else None
+        result = Executor(sim, ext, model, "all", max_replans=2).run(plan, e0, gt, replanner=replanner)
+    finally:
+        sim.close()
+    return plan, result, judge(SuccessCriteria.from_config(goal_cfg["success"], goal), result.execution)
+
+
+@pytest.mark.dart
+def test_dart_monitor_flags_a_moved_box(dart):
+    centred = Scene.from_dict(CENTRED_BOX)
+    moved = Scene((SceneObject("box", (0.15, 0.15, 0.15), (0.74, 0.0), mass=6.0),))  # 40 cm further away
+    plan, plain, outcome = _plan_then_change(dart, "lift", centred, moved, replan=False)
+    assert plan.actions[-1] == "lift"
+    assert plain.detections and "failed" in plain.monitor, "the monitor missed the moved box"
+    assert not outcome.success and outcome.reason == "the magnet holds nothing"
+    _, again, _ = _plan_then_change(dart, "lift", centred, moved, replan=True)
+    assert again.replans >= 1
+    assert len(again.plans) == again.replans + 1
+
+
+@pytest.mark.dart
+def test_dart_replanning_recovers_when_a_sphere_rolled_into_the_path(dart):
+    sphere = Scene((SceneObject("sphere", (0.20,), (0.70, 0.0), mass=1.0),))
+    plan, plain, _ = _plan_then_change(dart, "advance", Scene(), sphere, replan=False)
+    assert plan.actions == ["move-forward"] * 3
+    assert plain.detections, "the monitor missed the sphere"
+    _, again, outcome = _plan_then_change(dart, "advance", Scene(), sphere, replan=True)
+    assert again.replans >= 1
+    assert outcome.success, (again.execution.actions, outcome.reason)
+    # the replans knew the distance already covered: the robot did not drive 1.2 m more
+    assert outcome.measures["forward"] < 1.2 + 2 * 0.4
+
+
+@pytest.mark.dart
+def test_dart_evaluate_with_replanning_reports_both_ways(dart, tmp_path):
+    sphere = {"objects": [{"shape": "sphere", "size": [0.2], "position": [0.7, 0.0], "mass": 1.0}]}
+    clear, pushed = _dart_eval(dart, tmp_path, [{"name": "clear", "goal": "advance", "scene": CLEAR},
+                                                {"name": "sphere", "goal": "advance", "scene": sphere}],
+                               "execute.replan=true")
+    for r in (clear, pushed):
+        base = r["without_replan"]
+        assert base is not None and base["replans"] == 0 and base["executed"]
+        assert base["executed_actions"] == r["plan"]  # the thesis' run: the plan, to its end
+    if not clear["without_replan"]["detections"]:  # nothing to replan: one run, reported twice
+        assert clear["replans"] == 0
+        assert {k: clear[k] for k in clear["without_replan"]} == clear["without_replan"]
+    if pushed["without_replan"]["detections"]:
+        assert pushed["replans"] >= 1 and len(pushed["replan_plans"]) == pushed["replans"]
+        assert pushed["executed_actions"][0] == pushed["plan"][0]
+    assert math.isfinite(pushed["timings"]["total_s"])

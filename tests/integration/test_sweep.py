@@ -1,0 +1,37 @@
+"""A Hydra multirun sweep is one MLflow parent run with one finished child run per job."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from mlflow.tracking import MlflowClient
+
+AFFEXP = Path(sys.executable).with_name("affexp")
+
+
+def test_four_job_sweep_on_two_parallel_workers(tmp_path):
+    env = {**os.environ, "AFFEXP_CACHE": str(tmp_path / "cache")}
+    env.pop("MLFLOW_TRACKING_URI", None)
+    args = ["-m", "debug=kinematic", "stages=[collect,learn]", "collect.settings=6",
+            "clusterer.n_clusters=2,3", "classifier=svm,knn",
+            "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "recording.enabled=false"]
+    out = subprocess.run([str(AFFEXP), *args], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=900)
+    assert out.returncode == 0, out.stderr[-3000:]
+
+    client = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("affexp")
+    runs = client.search_runs([exp.experiment_id])
+    parents = [r for r in runs if r.data.tags.get("sweep") == "parent"]
+    assert len(parents) == 1 and parents[0].info.status == "FINISHED"
+    children = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parents[0].info.run_id]
+    assert len(children) == 4
+    assert all(c.info.status == "FINISHED" for c in children)
+    combos = {(c.data.params["clusterer.n_clusters"], c.data.params["classifier.name"]) for c in children}
+    assert combos == {("2", "svm"), ("2", "knn"), ("3", "svm"), ("3", "knn")}
+    # The four jobs share one collection (same collect config): one dataset in the stage cache.
+    datasets = [d for d in (tmp_path / "cache" / "collect").iterdir() if d.is_dir()]
+    assert len(datasets) == 1
+    assert len({c.data.tags.get("overrides") for c in children}) == 4
