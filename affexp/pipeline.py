@@ -62,8 +62,6 @@ def _plain(node: Any, drop: tuple[str, ...] = ()) -> Any:
 def run_stages(cfg: DictConfig, output_dir: Path, *, tracker: Tracker, recorder: Recorder) -> dict[str, Any]:
     stages = list(cfg.stages)
     out: dict[str, Any] = {"stages": stages}
-    if cfg.get("sequences") is not None and "execute" in stages and "sequences" not in stages:
-        stages.append("sequences")  # experiment=macros adds the node; the stage follows execute
     need_model = any(s in stages for s in ("learn", "plan", "execute", "sequences"))
     inputs = cfg.get("inputs") or {}
     dataset = model = None

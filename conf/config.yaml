@@ -3,6 +3,7 @@
 # with `name: kmeans`). Stage settings are plain nodes below; experiment/ and debug/ files
 # override them for a whole study or a tiny fast variant.
 defaults:
+  - _self_   # first, so that experiment/ and debug/ files can override seed, stages, ...
   - simulator: dart
   - features: range_grid
   - clusterer: kmeans
@@ -14,7 +15,6 @@ defaults:
   - execute: default
   - experiment: null
   - debug: null
-  - _self_
 
 # One seed drives DART, numpy and scikit-learn (every stage derives its own streams from it).
 seed: 0

@@ -67,7 +67,7 @@ def plugin_site(tmp_path_factory) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(textwrap.dedent(text).lstrip())
     site = root / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
                     "--target", str(site), str(src)], check=True, capture_output=True)
     return site
 
@@ -99,7 +99,7 @@ def test_registry_builds_it_by_name_and_it_passes_the_conformance_check(plugin_s
         from affexp.testing import check_clusterer
         est = registry.build("clusterer", {"name": "halfsplit", "column": 1})
         labels = est.fit_predict(np.array([[0, 1.0], [0, 5.0], [0, 2.0], [0, 9.0]]))
-        print(type(est).__module__, list(labels))
+        print(type(est).__module__, labels.tolist())
         check_clusterer(registry.build("clusterer", {"name": "halfsplit"}))
     """)
     out = _run([sys.executable, "-c", code], plugin_site)
