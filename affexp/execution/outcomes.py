@@ -6,11 +6,13 @@ world counts as a failure. Each goal file (``conf/goal/<name>.yaml``) carries a
 ``success:`` node; ``criterion`` picks one of :data:`CRITERIA` (default: the goal's own
 name) and the other keys are that criterion's thresholds:
 
-* ``advance`` - the robot really moved at least ``min_forward_displacement`` metres along
-  its start heading, its final heading is within ``max_heading_change_deg`` of the start
-  one, and no ``move-forward`` was blocked (advanced less than ``blocked_fraction`` of the
-  nominal forward distance; a pushed sphere is not a block, only the robot's own progress
-  counts). The path length travelled is reported too.
+* ``advance`` - the robot really travelled a path of at least ``min_distance_travelled``
+  metres (the thesis' goal is on the translation encoder, so a detour around a box -
+  turn, forward, turn back - counts) and got at least ``min_forward_displacement`` metres
+  along its start heading, its final heading is within ``max_heading_change_deg`` of the
+  start one, and no ``move-forward`` was blocked (advanced less than ``blocked_fraction``
+  of the nominal forward distance; a pushed sphere is not a block, only the robot's own
+  progress counts).
 * ``approach`` - at the end the nearest free object's footprint is at most
   ``max_object_gap`` metres from the middle of the robot's front face and its centre
   within ``max_bearing_deg`` of the heading.
@@ -97,6 +99,8 @@ def _advance(c: Mapping[str, Any], ex: Execution, robot: RobotSpec) -> tuple[boo
          "blocked_steps": blocked, "touched": any(g.touched for g in ex.after)}
     if blocked:
         return False, m, f"move-forward blocked at step(s) {blocked}"
+    if distance < float(c["min_distance_travelled"]):
+        return False, m, f"travelled {distance:.2f} m < {float(c['min_distance_travelled']):.2f} m"
     if forward < float(c["min_forward_displacement"]):
         return False, m, f"moved {forward:.2f} m forward < {float(c['min_forward_displacement']):.2f} m"
     if abs(heading) > float(c["max_heading_change_deg"]):
@@ -176,7 +180,8 @@ def _stack(c: Mapping[str, Any], ex: Execution, robot: RobotSpec) -> tuple[bool,
 #: Criterion name -> (judge, default thresholds). The defaults are used for keys a goal
 #: file leaves out; the goal files state them explicitly anyway.
 CRITERIA: dict[str, tuple[Callable[..., tuple[bool, dict[str, Any], str]], dict[str, Any]]] = {
-    "advance": (_advance, {"min_forward_displacement": 1.0, "max_heading_change_deg": 10.0,
+    "advance": (_advance, {"min_distance_travelled": 0.0, "min_forward_displacement": 1.0,
+                           "max_heading_change_deg": 10.0,
                            "blocked_fraction": 0.5}),
     "approach": (_approach, {"max_object_gap": 0.45, "max_bearing_deg": 25.0}),
     "lift": (_lift, {"holding": True, "shapes": ["box"]}),

@@ -95,14 +95,40 @@ def normal_angles(normals: Normals) -> tuple[np.ndarray, np.ndarray]:
 
 
 def phi_bin(phi: np.ndarray, bins: int) -> np.ndarray:
-    """Bin of a latitude: ``bins`` equal bins over [-90, 90] deg, bin 0 starts at -90.
+    """Bin of a latitude: bins of ``180 / bins`` deg *centred* on ``-90 + k * 180 / bins``.
 
-    With an even bin count a vertical surface (phi = 0) sits on the edge between bins
-    ``bins/2 - 1`` and ``bins/2``; exactly vertical ones count in ``bins/2``, noisy ones
-    split between the two (their sum is the stable feature).
+    Centred so that the two most common surfaces sit in the middle of a bin, not on an
+    edge where sensor noise would flip their normals from scan to scan: a vertical face
+    (phi = 0) is bin ``bins/2`` for an even count, and the floor (phi = +90) is the last
+    bin, which therefore covers the top one and a half bin widths (bin 0 the bottom half
+    width, where only the underside of a hanging load is seen).
     """
     width = 180.0 / bins
-    return np.clip(np.floor((phi + 90.0) / width + _EDGE_EPS), 0, bins - 1).astype(np.int64)
+    return np.clip(np.floor((phi + 90.0) / width + 0.5 + _EDGE_EPS), 0, bins - 1).astype(np.int64)
+
+
+def smooth_ranges(ranges: np.ndarray, valid: np.ndarray, size: int, depth_jump: float) -> np.ndarray:
+    """``size x size`` mean of the ranges where the window is one continuous surface.
+
+    The thesis down-scales its range images "to reduce the noise" (5.4). Averaging ranges
+    before differencing them divides the range noise by ``size`` and so the noise of the
+    normals, which otherwise dominates near surfaces (at 30 cm, 1 deg between rays is 5 mm,
+    comparable to the 2.5 mm noise): without it a third of all histogram features "change"
+    in lift instances that change nothing. A window that holds a no-return pixel or spans
+    a depth jump larger than ``depth_jump`` times its nearest range keeps the raw range, so
+    silhouettes are not blurred. ``ranges``/``valid`` are ``N x H x W``.
+    """
+    if size <= 1:
+        return ranges
+    from scipy.ndimage import maximum_filter, minimum_filter, uniform_filter
+
+    win = (1, size, size)
+    mean = uniform_filter(ranges, size=win, mode="nearest")
+    all_valid = minimum_filter(valid.astype(np.uint8), size=win, mode="nearest").astype(bool)
+    lo = minimum_filter(ranges, size=win, mode="nearest")
+    hi = maximum_filter(ranges, size=win, mode="nearest")
+    smooth_ok = all_valid & (hi - lo <= depth_jump * lo)
+    return np.where(smooth_ok, mean, ranges)
 
 
 def theta_bin(theta: np.ndarray, bins: int) -> np.ndarray:

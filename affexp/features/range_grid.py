@@ -8,8 +8,9 @@ Range image -> optional down-scaling -> a uniform ``rows x cols`` grid. Per cell
   appearing lowers the distance, one disappearing raises it back).
 * ``scan.phi_hist``, ``scan.theta_hist`` - histograms of the latitude and longitude of
   the cell's surface normals (:mod:`affexp.features.normals`), as the fraction of the
-  cell's valid normals in each bin. ``phi_bins`` equal bins run up from -90 deg (bin
-  ``phi_bins - 1`` ends at +90, the floor); ``theta_bins`` equal bins are centred on
+  cell's valid normals in each bin. ``phi_bins`` bins are centred on
+  ``-90 + k * 180 / phi_bins`` (vertical faces mid-bin, the floor in the last bin; see
+  :func:`~affexp.features.normals.phi_bin`); ``theta_bins`` equal bins are centred on
   ``-180 + k * 360 / theta_bins``, so bin 0 holds faces turned straight towards the
   robot (see :func:`~affexp.features.normals.theta_bin`). Longitude is undefined at the poles, so a normal
   within ``pole_deg`` of straight up or down (the floor, a box top, a hanging load's
@@ -40,7 +41,7 @@ from sklearn.utils.validation import check_is_fitted
 from affexp.errors import ConfigError, DataError
 from affexp.features import grid as gridops
 from affexp.features.layout import Block, FeatureLayout
-from affexp.features.normals import normal_angles, phi_bin, surface_normals, theta_bin
+from affexp.features.normals import normal_angles, phi_bin, smooth_ranges, surface_normals, theta_bin
 from affexp.simulators.spec import ScannerSpec
 from affexp.types import Observation
 
@@ -74,6 +75,10 @@ class RangeGridExtractor(TransformerMixin, BaseEstimator):
         default 2 halves the tilt that 0.25 cm range noise gives a floor normal in the
         bottom third of the image, where neighbouring points are only millimetres apart
         (median 15.4 deg at 1, 7.9 deg at 2).
+    smooth : window of the edge-aware range averaging before normals are formed
+        (:func:`~affexp.features.normals.smooth_ranges`; 1 = none). The thesis down-scales
+        its range images to reduce noise; 5 keeps noise-only scan differences below the 2 %
+        relevance threshold (see the README's figures).
 
     ``fit`` reads the image size and ``max_range`` from the first observation, or takes
     :class:`~affexp.simulators.spec.ScannerSpec`'s defaults (180 x 180, 8 m) when given
@@ -82,7 +87,7 @@ class RangeGridExtractor(TransformerMixin, BaseEstimator):
 
     def __init__(self, grid: Sequence[int] = (30, 30), downscale: int = 1, phi_bins: int = 18,
                  theta_bins: int = 18, min_normals: int = 3, max_change: Mapping[str, float] | None = None,
-                 depth_jump: float = 0.3, pole_deg: float = 10.0, normal_step: int = 2):
+                 depth_jump: float = 0.3, pole_deg: float = 10.0, normal_step: int = 2, smooth: int = 5):
         self.grid = grid
         self.downscale = downscale
         self.phi_bins = phi_bins
@@ -92,6 +97,7 @@ class RangeGridExtractor(TransformerMixin, BaseEstimator):
         self.depth_jump = depth_jump
         self.pole_deg = pole_deg
         self.normal_step = normal_step
+        self.smooth = smooth
 
     # ------------------------------------------------------------------ fit
     def fit(self, observations: Sequence[Observation] | None = None, y: Any = None) -> "RangeGridExtractor":
@@ -135,7 +141,7 @@ class RangeGridExtractor(TransformerMixin, BaseEstimator):
         if rows < 1 or cols < 1 or h % rows or w % cols:
             raise ConfigError(f"features.grid={[rows, cols]} does not divide the {h} x {w} (down-scaled) range "
                               f"image; choose rows dividing {h} and cols dividing {w}")
-        for key in ("phi_bins", "theta_bins", "min_normals", "normal_step"):
+        for key in ("phi_bins", "theta_bins", "min_normals", "normal_step", "smooth"):
             v = getattr(self, key)
             if not isinstance(v, (int, np.integer)) or v < 1:
                 raise ConfigError(f"features.{key} must be a positive integer, got {v!r}")
@@ -204,7 +210,8 @@ class RangeGridExtractor(TransformerMixin, BaseEstimator):
 
     def _histograms(self, ranges: np.ndarray, valid: np.ndarray, elevation: np.ndarray, azimuth: np.ndarray,
                     rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
-        normals, ok = surface_normals(ranges, elevation, azimuth, valid, float(self.depth_jump),
+        smoothed = smooth_ranges(ranges, valid, int(self.smooth), float(self.depth_jump))
+        normals, ok = surface_normals(smoothed, elevation, azimuth, valid, float(self.depth_jump),
                                      int(self.normal_step))
         phi, theta = normal_angles(normals)
         cells = gridops.cell_index(ranges.shape[1], ranges.shape[2], rows, cols)

@@ -36,3 +36,8 @@ pole_deg: 10.0
 # millimetres apart; median tilt 15.4 deg at 1, 7.9 at 2) at the cost of one more pixel
 # lost along each silhouette.
 normal_step: 2
+# Edge-aware 5 x 5 averaging of the ranges before normals are formed (1 = off). The thesis
+# down-scales its range images "to reduce the noise" (5.4); without it the 0.25 cm range
+# noise tilts normals of near surfaces by tens of degrees and about a third of all
+# histogram features count as "changed" (2 % rule) even in instances where nothing moved.
+smooth: 5

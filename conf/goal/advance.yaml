@@ -11,6 +11,10 @@ effect:
   - {feature: encoder.rotation, target: 0.0}
 entity: []
 effect_id: null
-# Ground-truth check for the execute stage (its owner defines how it is read): the robot
-# really moved at least 1.0 m along its start heading and turned by less than 10 deg.
-success: {min_forward_displacement: 1.0, max_heading_change_deg: 10.0, blocked_fraction: 0.5}
+# Ground-truth check for the execute stage (affexp/execution/outcomes.py): the robot really
+# travelled at least 1.0 m (the goal is on the translation encoder, so the thesis' detours
+# around a box - turn, forward x3, turn back: 0.85 m ahead - count), got at least 0.5 m
+# ahead along its start heading, ends within 10 deg of it, and no move-forward was blocked
+# (made less than half its 40 cm).
+success: {min_distance_travelled: 1.0, min_forward_displacement: 0.5, max_heading_change_deg: 10.0,
+          blocked_fraction: 0.5}

@@ -19,7 +19,8 @@ from affexp.types import Observation
 
 
 def naive_features(ex: RangeGridExtractor, obs: Observation) -> np.ndarray:
-    """The same features, cell by cell, the way one would first write them (downscale 1)."""
+    """The same features, pixel by pixel and cell by cell, the way one would first write them
+    (downscale 1)."""
     rows, cols = ex.grid
     step, jump, pole = ex.normal_step, ex.depth_jump, ex.pole_deg
     max_range = obs.max_range
@@ -29,7 +30,17 @@ def naive_features(ex: RangeGridExtractor, obs: Observation) -> np.ndarray:
     height, width = r_all.shape
     h, w = height // rows, width // cols
     dirs = obs.ray_directions()
-    pts = r_all[..., None] * dirs
+    k = ex.smooth // 2
+    r_s = r_all.copy()  # edge-aware window mean, pixel by pixel
+    for y in range(height):
+        for x in range(width):
+            # the border is clamped ("nearest"): the window repeats edge pixels
+            ys = np.clip(np.arange(y - k, y + k + 1), 0, height - 1)
+            xs = np.clip(np.arange(x - k, x + k + 1), 0, width - 1)
+            rw, vw = r_all[np.ix_(ys, xs)], valid_all[np.ix_(ys, xs)]
+            if vw.all() and rw.max() - rw.min() <= jump * rw.min():
+                r_s[y, x] = rw.mean()
+    pts = r_s[..., None] * dirs
     d_min, d_max, d_mean = (np.zeros((rows, cols)) for _ in range(3))
     phi_h = np.zeros((rows, cols, ex.phi_bins))
     theta_h = np.zeros((rows, cols, ex.theta_bins))
@@ -54,7 +65,11 @@ def naive_features(ex: RangeGridExtractor, obs: Observation) -> np.ndarray:
             n[np.einsum("ij,ij->i", n, dirs[rr, cc][ok]) > 0] *= -1
             phi = np.degrees(np.arcsin(np.clip(n[:, 2], -1, 1)))
             theta = np.degrees(np.arctan2(n[:, 1], n[:, 0]))
-            phi_h[i, j] = np.histogram(phi + 1e-7, bins=ex.phi_bins, range=(-90, 90))[0] / len(n)
+            # Bins centred on -90 + k * width; the last one reaches up to +90.
+            width_p = 180 / ex.phi_bins
+            edges = -90 + width_p * (np.arange(ex.phi_bins + 1) - 0.5)
+            edges[0], edges[-1] = -91.0, 91.0
+            phi_h[i, j] = np.histogram(phi + 1e-7, bins=edges)[0] / len(n)
             t = theta[np.abs(phi) <= 90 - pole]
             # Bins centred on -180 + k * width: shift by half a bin and wrap.
             width_t = 360 / ex.theta_bins

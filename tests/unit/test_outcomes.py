@@ -145,3 +145,17 @@ def test_criteria_config_errors_are_one_line():
     assert SuccessCriteria.from_config(None, "advance") is None
     c = SuccessCriteria.from_config({"criterion": "lift"}, "my_goal")
     assert c.criterion == "lift" and c.params["shapes"] == ["box"]
+
+
+def test_advance_path_length_counts_a_detour_but_not_a_short_trip():
+    yaw = math.radians(45)
+    d = 0.4 / math.sqrt(2)
+    poses = [gt(yaw=yaw)] + [gt(d * k, d * k, yaw) for k in (1, 2, 3)] + [gt(3 * d, 3 * d, 0.0)]
+    ex = Execution(gt(), ("turn-left", "move-forward", "move-forward", "move-forward", "turn-right"), tuple(poses))
+    detour = judge(crit("advance", min_distance_travelled=1.0, min_forward_displacement=0.5), ex)
+    assert detour.success, detour.reason
+    assert detour.measures["distance"] == pytest.approx(1.2, abs=1e-6)
+    assert detour.measures["forward"] == pytest.approx(3 * d)
+    short = Execution(gt(), ("move-forward", "move-forward"), (gt(0.40), gt(0.80)))
+    out = judge(crit("advance", min_distance_travelled=1.0, min_forward_displacement=0.5), short)
+    assert not out.success and "travelled 0.80 m" in out.reason
