@@ -107,11 +107,13 @@ def explain_compose_error(exc: BaseException) -> str:
     m = re.search(r"Could not find '(.+)/([^/']+)'", msg)
     if m:
         group, option = m.group(1).lstrip("/"), m.group(2)
-        avail = re.search(r"Available options in '[^']+':(.*?)(?:\n\s*\n|$)", msg, re.S)
+        avail = re.search(r"Available options in '[^']+':(.*?)(?:\n\s*\n|Config search path|$)", msg, re.S)
         options = ", ".join(x.strip() for x in avail.group(1).split()) if avail else "(none)"
         hint = ""
         if group == "hydra/launcher":
-            hint = "; launchers are optional extras: pip install 'affexp[joblib]' (or [submitit], [ray-launcher])"
+            extra = "submitit" if option.startswith("submitit") else "ray-launcher" if option.startswith("ray") \
+                else "joblib"
+            hint = f"; launchers are optional extras: pip install 'affexp[{extra}]'"
         return f"unknown {group} {option!r}; available: {options}{hint}"
     m = re.search(r"Could not override '([^']+)'", msg)
     if m:

@@ -39,6 +39,36 @@ def validate_config(cfg: DictConfig) -> None:
     settings = cfg.collect.get("settings")
     if settings is not None and (not isinstance(settings, int) or settings < 1):
         raise ConfigError(f"collect.settings must be an integer >= 1, got {settings!r}")
+    if any(s in cfg.stages for s in ("plan", "execute")):
+        _validate_goal_and_scenarios(cfg)
+
+
+def _validate_goal_and_scenarios(cfg: DictConfig) -> None:
+    """Check the goal and the scenario list now, not after minutes of collecting and learning.
+
+    The goal is checked against the layout of the configured feature extractor, which is
+    known before any data exists (extractors lay their features out from their params).
+    """
+    from affexp import registry
+    from affexp.execution.scenarios import load_scenarios
+    from affexp.execution.settings import ExecuteSettings
+    from affexp.planning.goals import Goal
+
+    layout = registry.build("features", cfg.features).fit(None).layout_
+    Goal.from_config(OmegaConf.to_container(cfg.goal, resolve=True), layout)
+    settings = ExecuteSettings.from_config(OmegaConf.to_container(cfg.execute, resolve=True))
+    scenarios = load_scenarios(settings.scenarios, settings.generators)
+    if "execute" in cfg.stages:
+        # Every scene must be buildable (no object overlapping the robot or outside the world).
+        sim = registry.build("simulator", cfg.simulator)
+        try:
+            for sc in scenarios:
+                try:
+                    sim.reset(sc.scene, seed=0)
+                except ConfigError as exc:
+                    raise ConfigError(f"scenario {sc.name!r} in {settings.scenarios}: {exc}") from None
+        finally:
+            sim.close()
 
 
 def collect_key(cfg: DictConfig) -> dict[str, Any]:

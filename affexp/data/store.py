@@ -121,9 +121,22 @@ def finalize(root: Path, plan: Sequence[tuple[int, int]], extra: Mapping[str, An
         "files": {"entities": ENTITIES, "effects": EFFECTS},
         **extra,
     })
+    manifest[SELF_HASH] = _manifest_digest(manifest)
     _remove_strays(root, plan)
     atomic_write_text(root / MANIFEST, json.dumps(manifest, sort_keys=True, indent=1))
     return manifest
+
+
+#: The manifest's digest of its own content, so an edited manifest is caught on load
+#: without re-hashing gigabytes of data (``Dataset.verify`` does that).
+SELF_HASH = "manifest_sha256"
+
+
+def _manifest_digest(manifest: Mapping[str, Any]) -> str:
+    import hashlib
+
+    body = {k: v for k, v in manifest.items() if k != SELF_HASH}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
 
 
 def _remove_strays(root: Path, plan: Sequence[tuple[int, int]]) -> None:
@@ -143,4 +156,6 @@ def read_manifest(root: Path) -> dict[str, Any]:
         raise DataError(f"{path} is corrupt (not JSON); delete {root} and re-run the collection") from None
     if manifest.get("format") != FORMAT:
         raise DataError(f"{path} has format {manifest.get('format')!r}, this affexp reads {FORMAT!r}; re-collect")
+    if manifest.get(SELF_HASH) != _manifest_digest(manifest):
+        raise DataError(f"{path} was altered (its digest does not match its content); delete {root} and re-collect")
     return manifest
