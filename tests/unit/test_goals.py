@@ -187,7 +187,7 @@ def test_thesis_goal_configs_load_and_mean_what_they_say(name):
     if name == "advance":
         eff[0, layout.index("encoder.translation")] = 3 * 0.4
     elif name == "approach":
-        ent[0, layout.indices("scan.mean[19:23,13:17]")] = 0.45     # an object 20 cm ahead
+        ent[0, layout.indices("scan.mean[20:24,13:17]")] = 0.38     # a box 20 cm ahead (DART: 0.38 m)
     elif name == "lift":
         eff[0, layout.index("crane.tension")] = 9.8
     else:
