@@ -390,3 +390,21 @@ def test_dart_evaluate_with_replanning_reports_both_ways(dart, tmp_path):
         assert pushed["replans"] >= 1 and len(pushed["replan_plans"]) == pushed["replans"]
         assert pushed["executed_actions"][0] == pushed["plan"][0]
     assert math.isfinite(pushed["timings"]["total_s"])
+
+
+@pytest.mark.dart
+def test_dart_lift_goal_finds_no_plan_without_an_object(dart):
+    """Thesis 7.3.1: 'In the absence of a liftable object the robot fails to find a plan'."""
+    cfg, model = dart
+    sim = registry.build("simulator", cfg.simulator)
+    ext = registry.build("features", cfg.features)
+    try:
+        sim.reset(Scene(), seed=2)
+        obs = sim.observe()
+        entity = ext.fit([obs]).transform([obs])[0]
+    finally:
+        sim.close()
+    lift = plan_stage(model, entity, GoalConfigs(cfg.goal).get("lift"), cfg.planner)
+    assert not lift.found and lift.steps == ()
+    advance = plan_stage(model, entity, GoalConfigs(cfg.goal).get("advance"), cfg.planner)
+    assert advance.found and advance.actions == ["move-forward"] * 3
