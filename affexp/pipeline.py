@@ -72,9 +72,11 @@ def _validate_goal_and_scenarios(cfg: DictConfig) -> None:
 
 
 def collect_key(cfg: DictConfig) -> dict[str, Any]:
-    """Everything the dataset depends on (and nothing it does not, so sweeps share it)."""
-    return {"collect": _plain(cfg.collect, drop=("workers", "backend", "record_interactions")),
-            "simulator": _plain(cfg.simulator), "features": _plain(cfg.features), "seed": cfg.seed}
+    """Everything the dataset depends on (and nothing it does not - workers, backend, chunk
+    size - so sweeps and later runs share it)."""
+    from affexp.stages.collect import collect_settings_hash_parts
+
+    return collect_settings_hash_parts(_plain(cfg.collect), _plain(cfg.simulator), _plain(cfg.features), cfg.seed)
 
 
 def learn_key(cfg: DictConfig, dataset_hash: str) -> dict[str, Any]:

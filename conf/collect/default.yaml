@@ -3,13 +3,15 @@
 # (entity, action, effect = after - before). This is the main job's size; `thesis.yaml`
 # has the thesis' 1 000 instances per action and `debug.yaml` a few for tests.
 
-# Number of settings = instances per action (before dropping unstable ones). 300 settings
-# x 5 actions finish in a few minutes on 2 cores with DART and leave ~100 box settings
-# for learning lift/drop (thesis: 1 000; see thesis.yaml).
-settings: 300
+# Number of settings = instances per action (before dropping unstable ones). The main job
+# collects the thesis' 1 000 per action (6.1): with DART physics and the analytic scanner
+# that is ~95 s on 2 cores, and the whole job (collect, learn, plan and execute the sample
+# scenes) ~3 minutes. With 300 settings the model was clearly worse (lift and approach
+# plans failed), so the smaller size is left to `collect.settings=300` or debug=tiny.
+settings: 1000
 # Settings per chunk file: the unit of parallel work and of resuming (a kill loses at most
 # one chunk per worker). 25 settings are ~40 MB at 180 x 180 rays and 35 k features, and
-# give 12 chunks here (enough to keep 2 workers busy to the end).
+# give 40 chunks here (enough to keep 2 workers busy to the end).
 chunk_size: 25
 # Worker processes (one simulator and extractor each). The dataset does not depend on it.
 workers: 2
@@ -62,7 +64,7 @@ sampler:
       y: [0.12, 0.20]
       z: [0.10, 0.25]
     # kg. Boxes must block the robot (thesis 5.3): in DART a box slides under the wheels'
-    # 24 N push only below 4.1 kg (plugins/affexp-dart/.../dart.yaml, drive.wheel_torque).
+    # 20 N push only below 2.5 kg (plugins/affexp-dart/.../dart.yaml, drive.wheel_torque).
     mass: [5.0, 7.0]
   sphere:
     # Diameter, metres, and mass, kg: light enough to roll away when pushed (thesis 5.3).
