@@ -408,3 +408,35 @@ def test_dart_lift_goal_finds_no_plan_without_an_object(dart):
     assert not lift.found and lift.steps == ()
     advance = plan_stage(model, entity, GoalConfigs(cfg.goal).get("advance"), cfg.planner)
     assert advance.found and advance.actions == ["move-forward"] * 3
+
+
+# The thesis' data size (1 000 settings, 20 effect classes, depth 5) at a 90 x 90 scan:
+# the 300-setting model above still drives into a box it sees ahead.
+DART_THESIS = ["simulator=dart", *SMALL_SCAN, "collect.settings=1000", "collect.workers=2",
+               "collect.record_interactions=0", "planner.max_depth=5"]
+
+
+@pytest.fixture(scope="session")
+def dart_thesis(tmp_path_factory):
+    pytest.importorskip("affexp_dart")
+    cfg = compose_cfg(DART_THESIS)
+    return cfg, learned_model(cfg, tmp_path_factory.mktemp("dart-thesis-model"))
+
+
+@pytest.mark.dart
+def test_dart_advance_with_a_box_dead_ahead_goes_around_or_lifts(dart_thesis):
+    """Thesis 7.3.1, figure 7.2 (b): with a box blocking the way the plan clears the front first."""
+    cfg, model = dart_thesis
+    sim = registry.build("simulator", cfg.simulator)
+    ext = registry.build("features", cfg.features)
+    boxed = Scene((SceneObject("box", (0.15, 0.15, 0.15), (0.90, 0.0), mass=6.0),))
+    try:
+        sim.reset(boxed, seed=3)
+        obs = sim.observe()
+        entity = ext.fit([obs]).transform([obs])[0]
+    finally:
+        sim.close()
+    advance = plan_stage(model, entity, GoalConfigs(cfg.goal).get("advance"), cfg.planner)
+    assert advance.found, "no advance plan with a box ahead"
+    assert advance.actions != ["move-forward"] * 3, "the plan drives into the box"
+    assert {"turn-left", "turn-right", "lift"} & set(advance.actions)
