@@ -27,7 +27,8 @@ def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = N
 
     output_dir = Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
-    validate_config(cfg)
+    if parent_run_id is None:
+        validate_config(cfg)  # a single job with a bad config starts no MLflow run at all
     uri = cfg.tracking.uri or default_tracking_uri()
     tags = {"overrides": " ".join(overrides or []) or "(defaults)", "git_commit": _git_commit(),
             "output_dir": str(output_dir)}
@@ -38,6 +39,8 @@ def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = N
     recorder = Recorder.disabled()
     status = "FAILED"
     try:
+        if parent_run_id is not None:
+            validate_config(cfg)  # a sweep job with a bad value is a FAILED child run
         tracker.log_params(OmegaConf.to_container(cfg, resolve=True))
         hydra_dir = output_dir / ".hydra"
         if hydra_dir.is_dir():
@@ -76,9 +79,11 @@ def hydra_entry(cfg: DictConfig) -> dict[str, Any]:
         parent = parent_run_id() if multirun else None
         result = run(cfg, hc.runtime.output_dir, list(hc.overrides.task), parent_run_id=parent)
     except AffexpError as exc:
-        if multirun:  # Hydra marks this job FAILED and runs the others
-            raise
         print(f"affexp: error: {exc}", file=sys.stderr)
+        if multirun:
+            # The child run is already FAILED; the other jobs go on, and the sweep's parent
+            # run (and the exit status) report the failure when the sweep ends.
+            return {"error": str(exc)}
         sys.exit(2)
     from affexp.pipeline import print_summary
 

@@ -35,3 +35,21 @@ def test_four_job_sweep_on_two_parallel_workers(tmp_path):
     datasets = [d for d in (tmp_path / "cache" / "collect").iterdir() if d.is_dir()]
     assert len(datasets) == 1
     assert len({c.data.tags.get("overrides") for c in children}) == 4
+
+
+def test_a_failed_job_is_a_failed_child_and_the_others_still_run(tmp_path):
+    env = {**os.environ, "AFFEXP_CACHE": str(tmp_path / "cache")}
+    env.pop("MLFLOW_TRACKING_URI", None)
+    args = ["-m", "debug=kinematic", "stages=[collect]", "collect.settings=2", "recording.enabled=false",
+            "seed=-1,0"]
+    out = subprocess.run([str(AFFEXP), *args], cwd=tmp_path, capture_output=True, text=True, env=env, timeout=600)
+    assert out.returncode == 1
+    assert "affexp: error: seed must be a non-negative integer, got -1" in out.stderr
+    assert "Traceback" not in out.stderr
+    client = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("affexp").experiment_id])
+    status = {r.data.params.get("seed", r.data.tags.get("sweep")): r.info.status for r in runs}
+    children = {r.data.tags.get("overrides").split("seed=")[-1]: r.info.status
+                for r in runs if r.data.tags.get("sweep") != "parent"}
+    assert children == {"-1": "FAILED", "0": "FINISHED"}, status
+    assert [r.info.status for r in runs if r.data.tags.get("sweep") == "parent"] == ["FAILED"]
