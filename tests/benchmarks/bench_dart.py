@@ -18,12 +18,11 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
-from collections.abc import Callable
 
 from affexp.types import ACTIONS, Scene, SceneObject
 from affexp_dart import controllers
 from affexp_dart.simulator import DartSimulator
+from timing import best_of
 
 MAGNET_X = 0.325
 SCENES = {
@@ -32,15 +31,6 @@ SCENES = {
     "box ahead": Scene(objects=(SceneObject("box", (0.3, 0.3, 0.3), (0.6, 0.1), yaw=0.3, mass=8.0),)),
     "loaded": Scene(crane_load=SceneObject("box", (0.12, 0.12, 0.1), (0.0, 0.0), mass=2.0)),
 }
-
-
-def best_of(fn: Callable[[], object], repeat: int) -> float:
-    best = math.inf
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def bench_steps(repeat: int) -> None:

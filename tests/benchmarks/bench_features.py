@@ -9,13 +9,13 @@ give the same features.
 from __future__ import annotations
 
 import sys
-import time
 
 import numpy as np
 
 from affexp.features.range_grid import RangeGridExtractor
 from affexp.testing.features import synthetic_observation
 from affexp.types import Observation
+from timing import best_of
 
 
 def naive_features(ex: RangeGridExtractor, obs: Observation) -> np.ndarray:
@@ -80,24 +80,15 @@ def naive_features(ex: RangeGridExtractor, obs: Observation) -> np.ndarray:
                            scalars]).astype(np.float32)
 
 
-def _best_of(fn, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def main(n_scans: int = 32) -> None:
     scans = [synthetic_observation(wall=2.0 + 0.05 * i, box=((0.8, -0.3, 0.0), (1.2, 0.1 + 0.01 * i, 0.3)),
                                    noise_sigma=0.0025, seed=i) for i in range(n_scans)]
     ex = RangeGridExtractor().fit(scans)
     ex.transform(scans[:2])  # warm up
-    batched = _best_of(lambda: ex.transform(scans), 3) / n_scans
-    single = _best_of(lambda: [ex.transform([s]) for s in scans], 3) / n_scans
+    batched = best_of(lambda: ex.transform(scans), 3) / n_scans
+    single = best_of(lambda: [ex.transform([s]) for s in scans], 3) / n_scans
     n_naive = min(4, n_scans)
-    naive = _best_of(lambda: [naive_features(ex, s) for s in scans[:n_naive]], 1) / n_naive
+    naive = best_of(lambda: [naive_features(ex, s) for s in scans[:n_naive]], 1) / n_naive
 
     X = ex.transform(scans[:n_naive])
     ref = np.stack([naive_features(ex, s) for s in scans[:n_naive]])

@@ -35,6 +35,7 @@ from affexp.planning import EffectId, Goal, Term
 from affexp.planning.best_first import BestFirstSearch
 from affexp.planning.bfs import BreadthFirstSearch
 from affexp.testing.planning import RandomPredictor, ToyPredictor, toy_entity
+from timing import timed
 
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "goal"
@@ -87,15 +88,6 @@ def per_node_bfs(model, entity: np.ndarray, goal: Goal, max_depth: int) -> tuple
             ids, e = model.predict_action(a, s[None])
             queue.append((s + e[0], plan + (a,), effect + e[0], a, int(ids[0])))
     return None, expanded
-
-
-def timed(fn, repeats: int):
-    best, out = math.inf, None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return out, best
 
 
 def random_goal(model, lay: FeatureLayout, rng: np.random.Generator) -> tuple[np.ndarray, Goal, int]:
