@@ -32,7 +32,7 @@ def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = N
     uri = cfg.tracking.uri or default_tracking_uri()
     tags = {"overrides": " ".join(overrides or []) or "(defaults)", "git_commit": _git_commit(),
             "output_dir": str(output_dir)}
-    for group in ("simulator", "features", "clusterer", "classifier", "planner", "goal"):
+    for group in ("method", "simulator", "features", "clusterer", "classifier", "effect_predictor", "planner", "goal"):
         tags[group] = str(cfg[group].get("name", ""))
     tracker = Tracker.start(uri, cfg.tracking.experiment, run_name=output_dir.name, tags=tags,
                             parent_run_id=parent_run_id)

@@ -57,7 +57,7 @@ def _validate_goal_and_scenarios(cfg: DictConfig) -> None:
     layout = registry.build("features", cfg.features).fit(None).layout_
     Goal.from_config(OmegaConf.to_container(cfg.goal, resolve=True), layout)
     settings = ExecuteSettings.from_config(OmegaConf.to_container(cfg.execute, resolve=True))
-    scenarios = load_scenarios(settings.scenarios, settings.generators)
+    scenarios = load_scenarios(settings.scenarios, settings.generators, scenario_context(cfg))
     if "execute" in cfg.stages:
         # Every scene must be buildable (no object overlapping the robot or outside the world).
         sim = registry.build("simulator", cfg.simulator)
@@ -71,6 +71,13 @@ def _validate_goal_and_scenarios(cfg: DictConfig) -> None:
             sim.close()
 
 
+def scenario_context(cfg: DictConfig) -> Any:
+    """What scenario generators that run the simulator need (see ``ScenarioContext``)."""
+    from affexp.execution.scenarios import ScenarioContext
+
+    return ScenarioContext(simulator=_plain(cfg.simulator), features=_plain(cfg.features), cache_dir=cfg.cache_dir)
+
+
 def collect_key(cfg: DictConfig) -> dict[str, Any]:
     """Everything the dataset depends on (and nothing it does not - workers, backend, chunk
     size - so sweeps and later runs share it)."""
@@ -81,7 +88,7 @@ def collect_key(cfg: DictConfig) -> dict[str, Any]:
 
 def learn_key(cfg: DictConfig, dataset_hash: str) -> dict[str, Any]:
     return {"dataset": dataset_hash, "learn": _plain(cfg.learn), "clusterer": _plain(cfg.clusterer),
-            "classifier": _plain(cfg.classifier), "seed": cfg.seed}
+            "classifier": _plain(cfg.classifier), "effect_predictor": _plain(cfg.effect_predictor), "seed": cfg.seed}
 
 
 def _plain(node: Any, drop: tuple[str, ...] = ()) -> Any:
@@ -135,7 +142,8 @@ def _learn(cfg: DictConfig, dataset: Any, tracker: Tracker) -> Any:
 
     d = stage_dir(cfg.cache_dir, "learn", learn_key(cfg, dataset.hash))
     with stage_lock(d):
-        return learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, d, tracker=tracker)
+        return learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, d, tracker=tracker,
+                     effect_predictor_cfg=cfg.effect_predictor)
 
 
 def _load_model(ref: str, cfg: DictConfig) -> Any:

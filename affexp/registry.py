@@ -24,6 +24,8 @@ GROUPS: dict[str, str] = {
     "clusterer": "affexp.clusterers",
     "classifier": "affexp.classifiers",
     "planner": "affexp.search_strategies",
+    "effect_predictor": "affexp.effect_predictors",
+    "sampler": "affexp.samplers",
 }
 
 #: Entry points whose value is a package holding Hydra config files (``pkg://`` path).

@@ -8,11 +8,15 @@ defaults:
   - features: range_grid
   - clusterer: kmeans
   - classifier: svm
+  - effect_predictor: prototype
   - planner: bfs
   - goal: advance
   - collect: default
   - learn: default
   - execute: default
+  # The thesis' method (method=thesis) or affexp's (method=affexp, the default): which
+  # sampler, clusterer, effect predictor, planner and monitor, with their settings.
+  - method: affexp
   - experiment: null
   - debug: null
 

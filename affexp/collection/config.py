@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from affexp.collection.backends import BACKENDS
-from affexp.collection.sampler import SamplerConfig
+from affexp.collection.sampler import build_sampler
 from affexp.data.hashing import FORMAT
 from affexp.errors import ConfigError
 from affexp.stages.cache import config_hash
@@ -69,7 +69,7 @@ class CollectConfig:
             raise ConfigError(f"collect.record_interactions must be >= 0, got {cfg.record_interactions}")
         if cfg.backend not in BACKENDS:
             raise ConfigError(f"unknown collect.backend {cfg.backend!r}; choose one of {', '.join(BACKENDS)}")
-        SamplerConfig.from_config(cfg.sampler)  # fail here, not in a worker
+        build_sampler(cfg.sampler)  # fail here, not in a worker
         return cfg
 
 

@@ -1,10 +1,14 @@
-"""Random interaction settings (thesis 6.1): one object in front of the robot, or none.
+"""Random interaction settings (thesis 6.1), and how a sampler is chosen.
 
-Every choice and range comes from the ``collect.sampler`` config node (see
-``conf/collect/default.yaml`` for why each value was chosen); the randomness comes from a
-generator the caller seeds per setting (:func:`setting_streams`), so a setting is a pure
-function of ``(seed, setting index)`` and no amount of parallelism or resuming can change
-it.
+A sampler is a component of the ``affexp.samplers`` entry-point group, selected by the
+``collect.sampler`` node's ``name`` (Hydra group ``collect/sampler``), with a
+``sample(rng) -> Scene`` method and a ``max_resample`` attribute. ``single_object`` (here)
+puts one object in front of the robot, or none, as the thesis does; ``coverage``
+(:mod:`affexp.collection.coverage`) also places objects where the robot's actions meet
+them. Every choice and range comes from the config node (see ``conf/collect/sampler/``
+for why each value was chosen); the randomness comes from a generator the caller seeds
+per setting (:func:`setting_streams`), so a setting is a pure function of ``(seed,
+setting index)`` and no amount of parallelism or resuming can change it.
 """
 
 from __future__ import annotations
@@ -75,7 +79,7 @@ class SamplerConfig:
 
     @classmethod
     def from_config(cls, d: Mapping[str, Any]) -> "SamplerConfig":
-        d = dict(d)
+        d = {k: v for k, v in dict(d).items() if k != "name"}
         known = {"p_box", "p_sphere", "p_empty", "p_under_magnet", "p_crane_loaded", "area", "magnet_zone",
                  "box", "sphere", "crane_load", "max_resample"}
         missing, extra = known - set(d), set(d) - known
@@ -112,8 +116,29 @@ class SamplerConfig:
     def to_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
+    def sample(self, rng: np.random.Generator) -> Scene:
+        return _single_object(rng, self)
 
-def sample_scene(rng: np.random.Generator, cfg: SamplerConfig) -> Scene:
+
+def single_object(**params: Any) -> SamplerConfig:
+    """The registered factory (``collect/sampler=single_object``)."""
+    return SamplerConfig.from_config(params)
+
+
+def build_sampler(node: Mapping[str, Any] | Any) -> Any:
+    """The sampler a ``collect.sampler`` node selects by ``name`` (``single_object`` when it has none)."""
+    from affexp import registry
+
+    d = dict(node)
+    return registry.build("sampler", {"name": "single_object", **d})
+
+
+def sample_scene(rng: np.random.Generator, sampler: Any) -> Scene:
+    """One setting from ``sampler`` (any sampler component)."""
+    return sampler.sample(rng)
+
+
+def _single_object(rng: np.random.Generator, cfg: SamplerConfig) -> Scene:
     """One setting. The draws happen in a fixed order, whatever their outcome, so the
     ``k``-th scene from a generator depends only on the generator's state."""
     u_shape, u_zone, u_load = rng.random(3)

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from affexp.collection.interaction import Timings, build_setting, extract, interact
-from affexp.collection.sampler import SamplerConfig
+from affexp.collection.sampler import SamplerConfig, build_sampler
 from affexp.data import chunks
 from affexp.stages.cache import atomic_file
 from affexp.data.hashing import combine
@@ -85,7 +85,7 @@ def run_chunk(job: ChunkJob) -> ChunkResult:
     """Simulate, perceive, extract and store one chunk (atomically: raw, then features)."""
     start, cpu = time.perf_counter(), time.process_time()
     result = ChunkResult(job.first, job.count, pid=os.getpid())
-    sampler = SamplerConfig.from_config(job.sampler)
+    sampler = build_sampler(job.sampler)
     sim = _build("simulator", job.simulator)
     try:
         if job.physics_only:

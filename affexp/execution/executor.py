@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -85,15 +86,18 @@ class Executor:
         return np.asarray(self.extractor.transform([self.simulator.observe()])[0])
 
     def run(self, plan: Plan, start_entity: np.ndarray, start: GroundTruth, *, scenario: int = 0,
-            replanner: Replanner | None = None) -> ExecutionResult:
-        """Execute ``plan`` from the current simulator state (the one ``start_entity`` was perceived in)."""
+            replanner: Replanner | None = None, goal: Any = None) -> ExecutionResult:
+        """Execute ``plan`` from the current simulator state (the one ``start_entity`` was perceived in).
+
+        ``goal`` is the plan's goal (needed by the ``goal`` monitor; effects count from ``start_entity``)."""
         t0 = time.perf_counter()
         start_entity = np.asarray(start_entity)
         result = ExecutionResult(plans=[plan], steps=[], detections=[], start=start, final_entity=start_entity)
         entity, current, index, first = start_entity, plan, 0, 0
         while True:
             may_replan = replanner is not None and result.replans < self.max_replans
-            entity, stop_at = self._run_plan(current, index, entity, result, scenario, may_replan, first)
+            entity, stop_at = self._run_plan(current, index, entity, result, scenario, may_replan, first,
+                                             goal=goal, origin=start_entity)
             if result.stopped or stop_at is None or replanner is None:
                 break
             t1 = time.perf_counter()
@@ -113,11 +117,12 @@ class Executor:
         return result
 
     def _run_plan(self, plan: Plan, index: int, entity: np.ndarray, result: ExecutionResult, scenario: int,
-                  stop_on_detection: bool, first: int = 0) -> tuple[np.ndarray, int | None]:
+                  stop_on_detection: bool, first: int = 0, goal: Any = None,
+                  origin: np.ndarray | None = None) -> tuple[np.ndarray, int | None]:
         """Run ``plan`` from step ``first``; returns the last perceived entity and the step
         after which it stopped on a detection (None: it ran to its end or was stopped by
         physics; it stops on detections only with ``stop_on_detection``)."""
-        monitor = Monitor(self.model, plan, entity, self.monitor_mode, plan_index=index)
+        monitor = Monitor(self.model, plan, entity, self.monitor_mode, plan_index=index, goal=goal, origin=origin)
         for k in range(first, len(plan.steps)):
             step = plan.steps[k]
             t = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Execution monitoring by affordances (thesis section 7.4.2).
+"""Execution monitoring (thesis section 7.4.2).
 
 Two entities are "the same" to the robot when its actions predict the same effects on
 them. So after each executed action the monitor predicts, on what the robot now
@@ -8,6 +8,15 @@ stricter ``mode="all"`` compares the predictions of *every* action on the percei
 with their predictions on the entity the planner expected at that point (computed here
 once from the plan's estimated entities), and so also checks the state after the last
 step. Any difference is a :class:`Detection`: the plan has left the predicted course.
+
+Effect ids are a coarse test: an action has many classes that differ only in where an
+object shows (move-forward: ~14 "free move" classes at thesis size), so an id changes
+while the plan is fine, and stays the same while the goal slips away. ``mode="goal"``
+(not in the thesis) compares predictions *in the features the goal reads*: after each
+step it predicts the rest of the plan from what is perceived now - the model's effects of
+the remaining actions, added to the effect achieved so far - and detects a failure when
+the goal would no longer hold at the end; after the last step it tests the goal on what
+is perceived. The detection names the step after which the plan stopped reaching the goal.
 """
 
 from __future__ import annotations
@@ -21,7 +30,7 @@ from affexp.errors import ConfigError
 from affexp.protocols import Predictor
 from affexp.types import Plan
 
-MODES: tuple[str, ...] = ("next", "all")
+MODES: tuple[str, ...] = ("next", "all", "goal")
 
 
 @dataclass(frozen=True)
@@ -45,17 +54,26 @@ class Detection:
 
 
 class Monitor:
-    """Checks one plan's execution; ``check(k, entity)`` after the plan's ``k``-th step."""
+    """Checks one plan's execution; ``check(k, entity)`` after the plan's ``k``-th step.
+
+    ``goal`` (a :class:`~affexp.planning.goals.Goal`, needed by ``mode="goal"``) is judged
+    on effects measured from ``origin`` (the entity where the goal's effect is counted
+    from; default ``start_entity``).
+    """
 
     def __init__(self, model: Predictor, plan: Plan, start_entity: np.ndarray, mode: str = "next",
-                 plan_index: int = 0):
+                 plan_index: int = 0, goal: Any = None, origin: np.ndarray | None = None):
         if mode not in MODES:
             raise ConfigError(f"execute.monitor must be one of {', '.join(MODES)}, got {mode!r}")
+        if mode == "goal" and goal is None:
+            raise ConfigError("execute.monitor=goal needs the plan's goal")
         self.model = model
         self.plan = plan
         self.mode = mode
         self.plan_index = plan_index
-        self.expected = self._expected(np.asarray(start_entity))
+        self.goal = goal
+        self.origin = np.asarray(start_entity if origin is None else origin, dtype=np.float64)
+        self.expected = self._expected(np.asarray(start_entity)) if mode != "goal" else []
 
     def _expected(self, start: np.ndarray) -> list[dict[str, int]]:
         """Per planned state ``k`` (before step ``k``; ``k = n`` is the end), action -> effect id."""
@@ -66,8 +84,23 @@ class Monitor:
         ids = {a: self.model.predict_action(a, entities)[0] for a in self.model.actions}
         return [{a: int(ids[a][k]) for a in self.model.actions} for k in range(len(steps) + 1)]
 
+    def _goal_holds(self, after_step: int, entity: np.ndarray) -> bool:
+        """Whether the rest of the plan, predicted from ``entity``, still ends in the goal."""
+        e = np.asarray(entity, dtype=np.float64)[None, :]
+        for step in self.plan.steps[after_step + 1:]:
+            _, eff = self.model.predict_action(step.action, e)
+            e = e + np.asarray(eff, dtype=np.float64)
+        last = self.plan.steps[-1] if after_step + 1 < len(self.plan.steps) else self.plan.steps[after_step]
+        ids = self.model.predict_action(last.action, e)[0] if self.goal.effect_id is not None else None
+        return bool(self.goal.satisfied(e, e - self.origin, last.action, ids)[0])
+
     def check(self, after_step: int, entity: np.ndarray) -> list[Detection]:
         """Compare predictions on ``entity``, perceived after step ``after_step``, with the plan's."""
+        if self.mode == "goal":
+            if self._goal_holds(after_step, entity):
+                return []
+            nxt = self.plan.steps[after_step + 1].action if after_step + 1 < len(self.plan.steps) else "(end)"
+            return [Detection(self.plan_index, after_step, nxt, -1, -1)]
         expected = self.expected[after_step + 1]
         out = []
         batch = np.asarray(entity)[None, :]

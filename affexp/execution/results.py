@@ -33,6 +33,16 @@ FIELDS: tuple[str, ...] = (
     "trajectory", "final_state", "success", "outcome", "without_replan", "timings",
 )
 
+#: A planned step "changes nothing" when every feature of its predicted effect stays below
+#: this fraction of the feature's maximum change (the thesis' 2 % relevance threshold).
+NOOP_FRACTION = 0.02
+
+
+def noop_steps(plan: Plan, max_change: np.ndarray, fraction: float = NOOP_FRACTION) -> list[int]:
+    """Indices of the plan's steps predicted to change nothing (see :data:`NOOP_FRACTION`)."""
+    limit = fraction * np.asarray(max_change, dtype=np.float64)
+    return [k for k, s in enumerate(plan.steps) if not (np.abs(np.asarray(s.predicted_effect)) > limit).any()]
+
 
 def final_state(gt: GroundTruth, touched: bool) -> dict[str, Any]:
     """Robot pose, each object's shape, size and pose, what the crane holds, contact."""
@@ -68,7 +78,8 @@ def execution_fields(start: GroundTruth, execution: ExecutionResult | None,
 
 def build_result(index: int, scenario: Scenario, goal: str, seed: int, plan: Plan, start: GroundTruth,
                  execution: ExecutionResult | None, outcome: Outcome | None, timings: Mapping[str, float],
-                 without_replan: tuple[ExecutionResult, Outcome | None] | None = None) -> dict[str, Any]:
+                 without_replan: tuple[ExecutionResult, Outcome | None] | None = None,
+                 max_change: np.ndarray | None = None) -> dict[str, Any]:
     """One ``results.jsonl`` line (before JSON encoding).
 
     ``execution`` is the run as configured; with replanning on, ``without_replan`` is the
@@ -80,6 +91,7 @@ def build_result(index: int, scenario: Scenario, goal: str, seed: int, plan: Pla
         "meta": dict(scenario.meta),
         "plan_found": bool(plan.found), "plan": plan.actions, "predicted": [int(i) for i in plan.effect_ids],
         "goal_distance": plan.goal_distance, "nodes_expanded": int(plan.nodes_expanded),
+        "noop_steps": [] if max_change is None else noop_steps(plan, max_change),
     }
     d.update(execution_fields(start, execution, outcome))
     d["without_replan"] = None if without_replan is None else execution_fields(start, *without_replan)

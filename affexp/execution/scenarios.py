@@ -11,7 +11,9 @@ A scenario file (YAML or JSON) is either a list of scenarios or a mapping with a
 
 ``execute.scenarios`` names such a file: a file packaged in :mod:`affexp.scenarios`
 (``sample_plans``), a path, or a generator of :data:`GENERATORS` whose parameters are
-``execute.generators.<name>``.
+``execute.generators.<name>``: ``robustness_grid`` (thesis figure 7.4) or ``benchmark``
+(:mod:`affexp.benchmark`, scenes with verified witness plans; it needs a
+:class:`ScenarioContext` to run the simulator in).
 """
 
 from __future__ import annotations
@@ -133,19 +135,43 @@ def _steps(lo: float, hi: float, step: float) -> list[float]:
     return [round(lo + i * step, 6) for i in range(n)]
 
 
-#: Scenario generators by name; ``execute.generators.<name>`` holds their keyword arguments.
-GENERATORS: dict[str, Callable[..., list[Scenario]]] = {"robustness_grid": robustness_grid}
+@dataclass(frozen=True)
+class ScenarioContext:
+    """What generators that build scenes in the simulator need (the benchmark does):
+    the job's simulator and feature configs and its stage cache directory."""
+
+    simulator: Any
+    features: Any
+    cache_dir: str | Path
 
 
-def load_scenarios(spec: str, generators: Mapping[str, Mapping[str, Any]] | None = None) -> list[Scenario]:
+def _benchmark(params: Mapping[str, Any], context: ScenarioContext | None) -> list[Scenario]:
+    if context is None:
+        raise ConfigError("execute.scenarios=benchmark needs the job's simulator and cache_dir; run it through "
+                          "the execute stage (affexp experiment=benchmark)")
+    from affexp.benchmark.generate import load_benchmark
+
+    return load_benchmark(params, context.simulator, context.features, context.cache_dir)
+
+
+def _grid(params: Mapping[str, Any], context: ScenarioContext | None) -> list[Scenario]:
+    try:
+        return robustness_grid(**params)
+    except TypeError as exc:
+        raise ConfigError(f"execute.generators.robustness_grid: {exc}; fix the keys in conf/execute/") from None
+
+
+#: Scenario generators by name; ``execute.generators.<name>`` holds their parameters.
+GENERATORS: dict[str, Callable[[Mapping[str, Any], ScenarioContext | None], list[Scenario]]] = {
+    "robustness_grid": _grid, "benchmark": _benchmark}
+
+
+def load_scenarios(spec: str, generators: Mapping[str, Mapping[str, Any]] | None = None,
+                   context: ScenarioContext | None = None) -> list[Scenario]:
     """Resolve ``execute.scenarios``: a generator name, a path, or a packaged file name."""
     spec = str(spec)
     if spec in GENERATORS:
-        params = dict((generators or {}).get(spec) or {})
-        try:
-            return GENERATORS[spec](**params)
-        except TypeError as exc:
-            raise ConfigError(f"execute.generators.{spec}: {exc}; fix the keys in conf/execute/") from None
+        return GENERATORS[spec](dict((generators or {}).get(spec) or {}), context)
     path = Path(spec).expanduser()
     if path.is_file():
         return read_scenario_file(path)

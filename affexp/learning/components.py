@@ -44,6 +44,11 @@ def build_classifier(cfg: Mapping[str, Any] | str, seed: int) -> Any:
     return est
 
 
+def build_effect_predictor(cfg: Mapping[str, Any] | str) -> Any:
+    """The configured effect predictor, unfitted (``effect_predictor=prototype`` is the thesis')."""
+    return registry.build("effect_predictor", cfg)
+
+
 def describe(group: str, cfg: Mapping[str, Any] | str) -> dict[str, Any]:
     """``{"name": ..., "params": {...}}`` of a config node, for reports."""
     name, params = registry.params_of(cfg)

@@ -4,11 +4,14 @@ Per action, on the rows whose action it is:
 
 1. relevant effect features by the 2 %/2 % rule (:mod:`.relevance`);
 2. effect classes by the configured clusterer on the group-weighted relevant effects
-   (:mod:`.weighting`), ids renumbered ``0..K-1``, mean and medoid prototypes
+   (:mod:`.weighting`), optionally with a "nothing happened" class and small classes
+   merged (:mod:`.effect_classes`), ids renumbered ``0..K-1``, mean and medoid prototypes
    (:mod:`.prototypes`);
 3. relevant entity features by ReliefF on a per-class subsample (:mod:`.relieff`);
 4. the configured classifier from relevant entity features to effect id, with a held-out
-   accuracy estimate (:mod:`.evaluation`), refitted on all the action's instances.
+   accuracy estimate (:mod:`.evaluation`), refitted on all the action's instances;
+5. the configured effect predictor (:mod:`.effect_predictors`): how the effect of a
+   predicted class is turned into the effect added to an entity (the thesis: its prototype).
 
 Only the needed cells of the (memmapped) entity and effect matrices are read.
 """
@@ -25,7 +28,8 @@ import numpy as np
 from affexp.errors import DataError
 from affexp.features.layout import FeatureLayout
 from affexp.learning import relevance, weighting
-from affexp.learning.components import build_classifier, build_clusterer, describe
+from affexp.learning.components import build_classifier, build_clusterer, build_effect_predictor, describe
+from affexp.learning.effect_classes import effect_classes
 from affexp.learning.evaluation import fit_or_constant, held_out_scores
 from affexp.learning.model import ActionModel, AffordanceModel
 from affexp.learning.prototypes import prototypes
@@ -33,7 +37,8 @@ from affexp.learning.relieff import relieff_weights, subsample_per_class
 from affexp.learning.settings import LearnSettings
 from affexp.types import ACTIONS
 
-STEPS: tuple[str, ...] = ("relevant_effect", "clustering", "prototypes", "relieff", "classifier", "evaluation")
+STEPS: tuple[str, ...] = ("relevant_effect", "clustering", "prototypes", "relieff", "classifier", "evaluation",
+                          "effect_predictor")
 
 
 def _seed(seed: int, action: str, stream: int) -> int:
@@ -59,7 +64,8 @@ def _check_inputs(entities: np.ndarray, effects: np.ndarray, actions: np.ndarray
 
 def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, action: str, layout: FeatureLayout, *,
                clusterer: Mapping[str, Any], classifier: Mapping[str, Any], settings: LearnSettings, seed: int,
-               timings: dict[str, float]) -> tuple[ActionModel, dict[str, Any]]:
+               timings: dict[str, float],
+               effect_predictor: Mapping[str, Any] | str = "prototype") -> tuple[ActionModel, dict[str, Any]]:
     """Learn one action's affordances from its instances ``rows``; returns the model and its report."""
     n = len(rows)
     tick = time.perf_counter()
@@ -77,14 +83,15 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
     values = np.asarray(effects[np.ix_(rows, rel_effect)], dtype=np.float64)
     if not np.isfinite(values).all():
         raise DataError(f"effects of {action} contain NaN or infinite values; re-run collect (a physics blow-up?)")
-    scaled = values * weighting.column_scale(layout, rel_effect, settings.group_weights)
-    if rel_effect.size:
-        est = build_clusterer(clusterer, _seed(seed, action, 0), n)
-        raw = np.asarray(est.fit_predict(scaled))
-        _, labels = np.unique(raw, return_inverse=True)  # drop empty clusters, ids 0..K-1
-        labels = labels.astype(np.int64).ravel()
-    else:  # the action never changed anything: one "no effect" class
-        labels = np.zeros(n, dtype=np.int64)
+    scaled = values * weighting.column_scale(layout, rel_effect, settings.group_weights, settings.kind_weights)
+
+    def cluster(x: np.ndarray) -> np.ndarray:
+        return np.asarray(build_clusterer(clusterer, _seed(seed, action, 0), len(x)).fit_predict(x))
+
+    # ids 0..K-1, empty clusters dropped; one "no effect" class if nothing was ever relevant
+    labels = effect_classes(values, scaled, rel_effect, layout, cluster=cluster,
+                            change_threshold=settings.change_threshold, null_effect=settings.null_effect,
+                            min_class_size=settings.min_class_size)
     k = int(labels.max()) + 1
     lap("clustering")
 
@@ -115,11 +122,15 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
     lap("evaluation")
     model_clf = fit_or_constant(make, x, labels)
     lap("classifier")
+    kept = means if settings.prototype == "mean" else medoids
+    predictor = build_effect_predictor(effect_predictor).fit(x, values, labels, kept)
+    lap("effect_predictor")
 
     model = ActionModel(
         action=action, relevant_effect=rel_effect.astype(np.int64), relevant_entity=rel_entity, rows=np.asarray(rows),
         labels=labels, prototypes_mean=means, prototypes_medoid=medoids, medoid_rows=np.asarray(rows)[medoid_idx],
         prototype_kind=settings.prototype, classifier=model_clf, entity_weights=weights.astype(np.float32),
+        effect_predictor=predictor,
     )
     report = {
         "instances": int(n),
@@ -141,7 +152,8 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
 def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.ndarray, layout: FeatureLayout, *,
                          clusterer: Mapping[str, Any], classifier: Mapping[str, Any],
                          settings: Mapping[str, Any] | LearnSettings | None, seed: int,
-                         tracker: Any = None) -> AffordanceModel:
+                         tracker: Any = None,
+                         effect_predictor: Mapping[str, Any] | str = "prototype") -> AffordanceModel:
     """Learn every action's affordances. ``entities``/``effects`` are ``N x F`` (float32
     memmaps are fine: only the needed cells are read), ``actions`` the ``N`` action names.
 
@@ -158,9 +170,11 @@ def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.
     for a in _ordered_actions(actions):
         rows = np.flatnonzero(actions == a)
         models[a], per_action[a] = fit_action(entities, effects, rows, a, layout, clusterer=clusterer,
-                                              classifier=classifier, settings=s, seed=seed, timings=timings)
+                                              classifier=classifier, settings=s, seed=seed, timings=timings,
+                                              effect_predictor=effect_predictor)
     timings["total"] = time.perf_counter() - start
     report = {"clusterer": describe("clusterer", clusterer), "classifier": describe("classifier", classifier),
+              "effect_predictor": describe("effect_predictor", effect_predictor),
               "settings": s.to_dict(), "seed": int(seed), "layout_fingerprint": layout.fingerprint,
               "actions": per_action}
     model = AffordanceModel(layout, models, report)

@@ -42,7 +42,9 @@ class ActionModel:
     ``prototypes_mean``/``prototypes_medoid`` are ``K x len(relevant_effect)`` in effect
     units, ``medoid_rows`` the dataset row of each medoid; ``prototype_kind`` says which
     of the two :attr:`prototypes` returns; ``entity_weights`` are the ReliefF weights of
-    all entity features (zeros when there was a single class).
+    all entity features (zeros when there was a single class); ``effect_predictor`` turns
+    entities and their predicted ids into effects (:mod:`affexp.learning.effect_predictors`;
+    None: the prototypes, as in the thesis).
     """
 
     action: str
@@ -56,6 +58,7 @@ class ActionModel:
     prototype_kind: str
     classifier: Any
     entity_weights: np.ndarray
+    effect_predictor: Any = None
 
     @property
     def n_classes(self) -> int:
@@ -80,6 +83,22 @@ class ActionModel:
         x = np.asarray(entities[:, self.relevant_entity], dtype=np.float64)
         fast = fast_predict(self.classifier, x)
         return (fast if fast is not None else np.asarray(self.classifier.predict(x))).astype(np.int64)
+
+    def predict_effects(self, entities: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        """``B x len(relevant_effect)``: the effects the predictor gives ``entities`` (``B x F``)
+        of predicted classes ``ids``."""
+        if self.effect_predictor is None:
+            return self.prototypes[ids]
+        x = np.asarray(entities[:, self.relevant_entity], dtype=np.float64)
+        return np.asarray(self.effect_predictor.predict(x, ids), dtype=np.float64)
+
+    def effect_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """Elementwise ``(low, high)`` over every effect the action can be predicted to have."""
+        if self.effect_predictor is not None and hasattr(self.effect_predictor, "bounds_"):
+            low, high = self.effect_predictor.bounds_
+            return np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
+        p = self.prototypes
+        return p.min(axis=0), p.max(axis=0)
 
 
 class AffordanceModel:
@@ -117,7 +136,8 @@ class AffordanceModel:
         ids = m.predict_ids(e)
         dtype = e.dtype if np.issubdtype(e.dtype, np.floating) else np.float64
         effects = np.zeros(e.shape, dtype=dtype)
-        effects[:, m.relevant_effect] = m.prototypes[ids]
+        if len(e):
+            effects[:, m.relevant_effect] = m.predict_effects(e, ids)
         return ids, effects
 
     def predict(self, entities: np.ndarray) -> dict[str, ActionPrediction]:
@@ -139,15 +159,15 @@ class AffordanceModel:
         return out
 
     def effect_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(low, high)`` (``F`` each): the elementwise extremes of every prototype of every
-        action, i.e. what one predicted step can change (informed planners prune with it)."""
+        """``(low, high)`` (``F`` each): the elementwise extremes of every effect any action can
+        be predicted to have, i.e. what one predicted step can change (informed planners prune with it)."""
         low = np.zeros(self.layout.n_features)
         high = np.zeros(self.layout.n_features)
         for m in self.models.values():
             if m.relevant_effect.size:
-                p = m.prototypes
-                np.minimum.at(low, m.relevant_effect, p.min(axis=0))
-                np.maximum.at(high, m.relevant_effect, p.max(axis=0))
+                lo, hi = m.effect_range()
+                np.minimum.at(low, m.relevant_effect, lo)
+                np.maximum.at(high, m.relevant_effect, hi)
         return low, high
 
     # ----------------------------------------------------------- persistence

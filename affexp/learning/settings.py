@@ -33,6 +33,9 @@ class LearnSettings:
     change_threshold: float = 0.02
     instance_fraction: float = 0.02
     group_weights: Mapping[str, float] = field(default_factory=lambda: {g: 1.0 for g in GROUPS})
+    kind_weights: Mapping[str, float] = field(default_factory=dict)
+    null_effect: float | None = None
+    min_class_size: int = 0
     prototype: str = "mean"
     relieff: ReliefSettings = field(default_factory=ReliefSettings)
     holdout: float = 0.25
@@ -62,10 +65,17 @@ class LearnSettings:
         if bad:
             raise ConfigError(f"learn.group_weights has unknown sensor group(s) {bad}; groups are {list(GROUPS)}")
         weights.update({g: float(w) for g, w in given.items()})
+        kinds = d.get("kind_weights") or {}
+        if not isinstance(kinds, Mapping):
+            raise ConfigError(f"learn.kind_weights must map feature kinds (scan.phi_hist, ...) to weights, got {kinds!r}")
+        null = d.get("null_effect")
         out = cls(
             change_threshold=float(d.get("change_threshold", 0.02)),
             instance_fraction=float(d.get("instance_fraction", 0.02)),
             group_weights=weights,
+            kind_weights={str(k): float(w) for k, w in kinds.items()},
+            null_effect=None if null is None else float(null),
+            min_class_size=int(d.get("min_class_size", 0)),
             prototype=str(d.get("prototype", "mean")),
             relieff=ReliefSettings(**{k: int(v) for k, v in rel.items()}),
             holdout=float(d.get("holdout", 0.25)),
@@ -83,6 +93,12 @@ class LearnSettings:
             raise ConfigError(f"learn.instance_fraction is a fraction in [0, 1], got {self.instance_fraction}")
         if any(w < 0 for w in self.group_weights.values()) or not any(w > 0 for w in self.group_weights.values()):
             raise ConfigError(f"learn.group_weights must be >= 0 with at least one > 0, got {dict(self.group_weights)}")
+        if any(w < 0 for w in self.kind_weights.values()):
+            raise ConfigError(f"learn.kind_weights must be >= 0, got {dict(self.kind_weights)}")
+        if self.null_effect is not None and not 0 <= self.null_effect < 1:
+            raise ConfigError(f"learn.null_effect is null or a fraction in [0, 1), got {self.null_effect}")
+        if self.min_class_size < 0:
+            raise ConfigError(f"learn.min_class_size must be >= 0, got {self.min_class_size}")
         if self.prototype not in PROTOTYPES:
             raise ConfigError(f"learn.prototype must be one of {list(PROTOTYPES)}, got {self.prototype!r}")
         r = self.relieff
@@ -96,6 +112,7 @@ class LearnSettings:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["group_weights"] = dict(self.group_weights)
+        d["kind_weights"] = dict(self.kind_weights)
         return d
 
 

@@ -12,6 +12,11 @@ geometry (our k-means, scikit-learn's) gets that measure if we rescale the colum
 
 so that ``||x' - y'||^2 = sum_g w_g / n_g * sum_{j in g} ((x_j - y_j) / max_change_j)^2``.
 A group with no relevant feature simply does not appear.
+
+``kind_weights`` (not in the thesis) further multiply the squared differences of one
+feature kind (``scan.phi_hist``: 0.25 counts a histogram bin a quarter as much as a
+distance), so that the ~32 k normal-histogram bins, 87 % of the relevant scanner effects,
+do not decide on their own which effects are alike. Kinds left out weigh 1.
 """
 
 from __future__ import annotations
@@ -23,11 +28,16 @@ import numpy as np
 from affexp.features.layout import GROUPS, FeatureLayout
 
 
-def column_scale(layout: FeatureLayout, features: np.ndarray, group_weights: Mapping[str, float]) -> np.ndarray:
+def column_scale(layout: FeatureLayout, features: np.ndarray, group_weights: Mapping[str, float],
+                 kind_weights: Mapping[str, float] | None = None) -> np.ndarray:
     """The factor each selected column is multiplied by (length ``len(features)``)."""
     features = np.asarray(features, dtype=np.int64)
     groups = layout.group_index[features]
     scale = 1.0 / layout.max_change[features]
+    for kind, w in (kind_weights or {}).items():
+        sl = layout.slice(kind)
+        inside = (features >= sl.start) & (features < sl.stop)
+        scale[inside] *= np.sqrt(float(w))
     for gi, g in enumerate(GROUPS):
         members = groups == gi
         n_g = int(members.sum())

@@ -15,14 +15,14 @@ scenarios:
     expect_plan: true
     scene:
       objects:
-        - {shape: sphere, size: [0.20], position: [0.70, 0.0], mass: 1.0}
+        - {shape: sphere, size: [0.15], position: [0.70, 0.0], mass: 1.0}
   - name: advance/box-blocking
     goal: advance
     expect_plan: true
     scene:
       # 12.5 cm in front of the body: a move-forward is blocked, the plan must get around it
       objects:
-        - {shape: box, size: [0.20, 0.20, 0.20], position: [0.45, 0.0], mass: 6.0}
+        - {shape: box, size: [0.20, 0.20, 0.15], position: [0.45, 0.0], mass: 6.0}
 
   # ---- approach: something close in the lower-middle cells (figure 7.2, second row)
   - name: approach/left
@@ -66,7 +66,7 @@ scenarios:
     scene:
       # no liftable object: the thesis finds no plan (figure 7.3 c)
       objects:
-        - {shape: sphere, size: [0.20], position: [0.60, 0.0], mass: 1.0}
+        - {shape: sphere, size: [0.15], position: [0.60, 0.0], mass: 1.0}
 
   # ---- stack: a box on the crane, another box ahead; the centre cells get close
   #      (figure 7.3, second row)

@@ -30,7 +30,9 @@ from affexp.execution.report import (format_results_table, grid_figure, is_grid,
                                      scenarios_figure, summary_metrics)
 from affexp.execution.results import build_result, write_results
 from affexp.execution.scenarios import Scenario, load_scenarios
+from affexp.benchmark.summary import benchmark_metrics, is_benchmark
 from affexp.execution.settings import ExecuteSettings
+from affexp.planning.goals import Goal
 from affexp.recording import Recorder
 from affexp.simulators.spec import RobotSpec
 from affexp.tracking import Tracker
@@ -58,6 +60,13 @@ def _plain(node: Any) -> Any:
     return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
 
 
+def _context(cfg: Any) -> Any:
+    from affexp.execution.scenarios import ScenarioContext
+
+    cache = cfg.get("cache_dir") or "runs/cache"
+    return ScenarioContext(simulator=_plain(cfg.get("simulator")), features=_plain(cfg.get("features")), cache_dir=cache)
+
+
 class _Goals:
     """Goal configs and success criteria of the scenarios, resolved (and checked) up front."""
 
@@ -76,7 +85,7 @@ def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker |
     """
     tracker = tracker or Tracker.disabled()
     settings = ExecuteSettings.from_config(_node(cfg, "execute"))
-    scenarios = load_scenarios(settings.scenarios, settings.generators)
+    scenarios = load_scenarios(settings.scenarios, settings.generators, _context(cfg))
     goals = _Goals(cfg, scenarios)
     sim_cfg = _node(cfg, "simulator")
     robot = RobotSpec.from_config(_plain(sim_cfg.get("robot")) or None)
@@ -94,6 +103,8 @@ def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker |
     path = write_results(output_dir / RESULTS_FILE, results)
     stage = "execute" if execute else "plan"
     metrics = summary_metrics(results)
+    if is_benchmark(results):
+        metrics.update({f"benchmark/{k}": v for k, v in benchmark_metrics(results).items()})
     _log(tracker, stage, results, metrics, path, output_dir, robot)
     return {"results": results, "results_file": str(path), **{f"{stage}/{k}": v for k, v in metrics.items()}}
 
@@ -137,26 +148,27 @@ class _Run:
         execution = outcome = None
         baseline: tuple[ExecutionResult, Outcome | None] | None = None
         if self.execute and plan.found:
-            execution, outcome = _execute(self.executor, plan, entity, start, criteria, self.robot, i)
+            goal = Goal.from_config(goal_cfg, self.model.layout)
+            execution, outcome = _execute(self.executor, plan, entity, start, criteria, self.robot, i, goal=goal)
             if self.settings.replan:
                 baseline = (execution, outcome)
                 if execution.detections:  # otherwise replanning would change nothing
                     start = self._reset(i, scenario, seed, f"{scenario.name} (replanning)")
                     replanner = make_replanner(self.model, goal_cfg, self.planner_cfg)
                     execution, outcome = _execute(self.executor, plan, entity, start, criteria, self.robot, i,
-                                                  replanner=replanner)
+                                                  replanner=replanner, goal=goal)
             self.rec.log_text(f"scenario {i} {scenario.name}: success {None if outcome is None else outcome.success}")
         t3 = time.perf_counter()
         timings = {"perceive_s": t1 - t0, "plan_s": t2 - t1, "execute_s": t3 - t2, "total_s": t3 - t0,
                    "replan_s": 0.0 if execution is None else sum(execution.replan_seconds)}
         return build_result(i, scenario, goal, seed, plan, start, execution, outcome, timings,
-                            without_replan=baseline)
+                            without_replan=baseline, max_change=self.model.layout.max_change)
 
 
 def _execute(executor: Executor, plan: Any, entity: np.ndarray, start: GroundTruth,
              criteria: SuccessCriteria | None, robot: RobotSpec, index: int,
-             replanner: Any = None) -> tuple[ExecutionResult, Outcome | None]:
-    result = executor.run(plan, entity, start, scenario=index, replanner=replanner)
+             replanner: Any = None, goal: Any = None) -> tuple[ExecutionResult, Outcome | None]:
+    result = executor.run(plan, entity, start, scenario=index, replanner=replanner, goal=goal)
     outcome = None if criteria is None else judge(criteria, result.execution, robot)
     return result, outcome
 

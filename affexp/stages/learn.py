@@ -75,7 +75,8 @@ def register_model(tracker: Tracker, name: str) -> str:
 
 
 def learn(dataset: Any, settings: Mapping[str, Any], clusterer_cfg: Mapping[str, Any], classifier_cfg: Mapping[str, Any],
-          seed: int, out_dir: Path, *, tracker: Tracker) -> AffordanceModel:
+          seed: int, out_dir: Path, *, tracker: Tracker,
+          effect_predictor_cfg: Mapping[str, Any] | str = "prototype") -> AffordanceModel:
     """Fit (or reuse) the affordance model of ``dataset`` and log it."""
     s = LearnSettings.from_mapping(settings)
     out_dir = Path(out_dir)
@@ -85,7 +86,8 @@ def learn(dataset: Any, settings: Mapping[str, Any], clusterer_cfg: Mapping[str,
         model = AffordanceModel.load(path, layout=dataset.layout)
     else:
         model = fit_affordance_model(dataset.entities, dataset.effects, dataset.actions, dataset.layout,
-                                     clusterer=clusterer_cfg, classifier=classifier_cfg, settings=s, seed=int(seed))
+                                     clusterer=clusterer_cfg, classifier=classifier_cfg, settings=s, seed=int(seed),
+                                     effect_predictor=effect_predictor_cfg)
         model.save(path)
     tracker.set_tags({"learn.cached": str(cached).lower(), "learn.model_hash": model.hash})
     if model.timings:

@@ -6,10 +6,13 @@
 # under generators.<name> below). The thesis' sample plans of figures 7.2/7.3 by default.
 scenarios: sample_plans
 
-# Monitoring (7.4.2). "next": after each action compare the effect now predicted for the
-# next planned action with the one predicted at planning time - the thesis' method.
-# "all": compare every action's prediction, the stricter variant the thesis mentions; it
-# also checks the state after the last step.
+# Monitoring (7.4.2). "next": after each action compare the effect id now predicted for
+# the next planned action with the one predicted at planning time - the thesis' method.
+# "all": compare every action's effect id, the stricter variant the thesis mentions; it
+# also checks the state after the last step. "goal" (affexp): predict the rest of the plan
+# from what is perceived now and detect a failure when the goal would no longer hold at its
+# end (after the last step: when the perceived goal features miss it); effect ids change
+# for reasons the goal does not care about (where an object shows), goal features do not.
 monitor: next
 
 # Plan again from what is perceived when the monitor detects a failure. Off by default to
@@ -40,3 +43,35 @@ generators:
     x: [0.40, 1.20]
     y: [-0.40, 0.40]
     goal: advance
+  # The scene benchmark (affexp/benchmark, experiment=benchmark): per goal, `positives`
+  # scenes each drawn from a witness plan of <= 5 actions and kept only once the plan has
+  # really reached the goal in the simulator (ground truth and the goal's own terms on what
+  # the robot perceives), and `negatives` where the goal is physically impossible. The set
+  # is fixed by `seed` (not the pipeline seed), so every method and pipeline seed is judged
+  # on the very same scenes; it is generated once and cached under cache_dir/benchmark/.
+  benchmark:
+    # 2027 is the development set every choice in affexp was made on; the README and
+    # docs/science.md report the held-out set seed=4242, which nobody tuned for.
+    seed: 2027
+    goals: [advance, approach, lift, stack]
+    positives: 50
+    # advance has no negatives (the world is open: one can always drive away).
+    negatives: 20
+    # A family may reject draws (the witness fails, objects overlap); give up after this
+    # many draws per wanted scene, with a one-line error.
+    max_draws: 20
+    # Object ranges: those of the collection's sampler (conf/collect/default.yaml).
+    objects:
+      box_xy: [0.12, 0.20]
+      box_z: [0.10, 0.15]
+      box_mass: [5.0, 7.0]
+      sphere_diameter: [0.10, 0.16]
+      sphere_mass: [0.5, 2.0]
+      load_xy: [0.10, 0.18]
+      load_z: [0.10, 0.15]
+    # Up to this many extra objects (boxes or spheres) the goal does not need, scattered
+    # in this area of the start frame (m) but at least path_clearance beyond the body's
+    # reach from the witness' path, so they never block the witness.
+    max_distractors: 2
+    distractor_area: {x: [-0.6, 2.2], y: [-1.4, 1.4]}
+    path_clearance: 0.10

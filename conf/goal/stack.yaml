@@ -1,19 +1,30 @@
-# Thesis 7.3.1 "stacking objects": a decrease of the distances in the centre of the range
-# image, which only a stack of two boxes right in front can cause.
+# Thesis 7.3.1 "stacking objects": the robot perceives two stacked boxes right in front -
+# something that no single box or sphere of the world can show.
 #
-# Which cells: rows 17-20 look 19-38 deg down, columns 12-17 within 18 deg of straight
-# ahead. Dropping a 15-20 cm box onto another one under the magnet lowers their mean
-# distance by 0.36-0.83 m; dropping it onto the floor leaves them unchanged. The rope
-# tension term (the load is released) keeps "drive up to a tall box" from counting as a
-# stack: driving changes the centre cells but not the tension.
+# Written as a desired final entity (thesis 7.1, form 3) rather than the thesis' decrease
+# of the centre cells (form 2), for two reasons measured in DART (affexp scanner 0.40 m up,
+# 0.20 m ahead of the body centre):
+# * the stack of figure 7.3 b (lift the box in front, turn, drop it on the other) starts
+#   with a box in front and ends with a stack in front: its total effect on any block of
+#   cells is small, and its total effect on the tension is zero (+w on lift, -w on drop);
+# * a stack right under the magnet sits below and just in front of the scanner, where the
+#   centre cells (rows 17-20) look over it: a 10 + 10 cm stack there does not change them.
+# Which cells: rows 24-28 look 53-76 deg down, columns 12-17 within 18 deg of straight
+# ahead, i.e. at the top of whatever stands under the magnet. Their mean range is 0.45 m
+# over the empty floor, >= 0.27 m over any single box of the world (boxes and spheres are
+# at most 15-16 cm tall, conf/collect/default.yaml - the thesis' "the height of boxes is
+# within a range that falls only onto lower grids") and <= 0.22 m over a stack of two
+# (>= 20 cm). The tension term says the load was let go: a box still on the crane hangs
+# above the scanner and does not count.
 name: stack
 description: >-
-  Put the object hanging from the crane on top of another box: release the load (tension
-  falls by at least 4 N) where the centre of the view becomes at least 25 cm closer.
-effect:
-  - {feature: "scan.mean[17:21,12:18]", reduce: mean, max: -0.25}
-  - {feature: crane.tension, max: -4.0}
-entity: []
+  Put a box on top of another one right in front of the robot and let go of it: the
+  cells that look at the top of whatever stands under the magnet read at most 0.25 m,
+  and nothing hangs from the crane (tension at most 5 N).
+effect: []
+entity:
+  - {feature: "scan.mean[24:29,12:18]", reduce: mean, max: 0.25}
+  - {feature: crane.tension, max: 5.0}
 effect_id: null
 # Ground truth: an object rests on top of another one at the end.
 success: {stacked: true, z_tolerance: 0.03}

@@ -14,6 +14,18 @@ group_weights:
   scanner: 1.0
   encoders: 1.0
   crane: 1.0
+# Not in the thesis: extra weights of feature kinds in that distance (e.g. scan.phi_hist:
+# 0.25). Empty: every kind weighs 1, the thesis' measure.
+kind_weights: {}
+
+# Not in the thesis (affexp/learning/effect_classes.py): put the instances in which
+# nothing changed - no encoder or crane change, at most this fraction of the relevant
+# scanner features changed (2 % rule) - in class 0 before clustering the others; null
+# clusters everything together, as the thesis does.
+null_effect: null
+# Not in the thesis: merge effect classes with fewer members into the nearest class
+# (0: keep every class the clusterer makes).
+min_class_size: 0
 
 # 6.2.2: the effect prototype added to an entity to predict the next one: "mean" of the
 # class, or "medoid" (the member closest to the mean). The thesis found the mean too weak

@@ -190,9 +190,10 @@ def test_thesis_goal_configs_load_and_mean_what_they_say(name):
         ent[0, layout.indices("scan.mean[20:24,13:17]")] = 0.38     # a box 20 cm ahead (DART: 0.38 m)
     elif name == "lift":
         eff[0, layout.index("crane.tension")] = 9.8
-    else:
-        eff[0, layout.indices("scan.mean[17:21,12:18]")] = -0.5
-        eff[0, layout.index("crane.tension")] = -9.8
+    else:   # DART: 0.17-0.22 m over a stack of two boxes under the magnet, >= 0.27 m over one box
+        ent[0, layout.indices("scan.mean[24:29,12:18]")] = 0.20
+        start[0, layout.indices("scan.mean[24:29,12:18]")] = 0.28
+        assert not goal.satisfied(start, zero)[0], "a single box under the magnet is no stack"
     assert goal.satisfied(ent + eff, eff)[0]
 
 

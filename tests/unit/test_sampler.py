@@ -14,11 +14,11 @@ from affexp.collection.sampler import SamplerConfig, sample_scene, setting_strea
 from affexp.errors import ConfigError
 from affexp.types import GroundTruth, Observation, Scene
 
-DEFAULT = Path(__file__).parents[2] / "conf" / "collect" / "default.yaml"
+DEFAULT = Path(__file__).parents[2] / "conf" / "collect" / "sampler" / "single_object.yaml"
 
 
 def sampler_node(**changes: object) -> dict:
-    node = yaml.safe_load(DEFAULT.read_text())["sampler"]
+    node = yaml.safe_load(DEFAULT.read_text())
     node.update(changes)
     return node
 

@@ -1,0 +1,12 @@
+# The effect of the most similar training situations of the predicted class: the classifier
+# says what kind of effect an action will have, the nearest instances of that class (in the
+# action's standardised relevant entity features) how much and where, at full intensity
+# (thesis 7.7: mean prototypes are too weak, medoids over-generalise).
+name: neighbors
+# Instances averaged. 1 copies the single most similar real effect; more smooth it (and
+# weaken it again, towards the class mean). Chosen on the benchmark (docs/science.md).
+n_neighbors: 1
+# Search only the predicted class (false: all instances of the action).
+within_class: true
+# uniform or distance (inverse-distance weighted mean of the neighbours' effects).
+weights: uniform

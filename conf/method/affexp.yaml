@@ -1,0 +1,21 @@
+# @package _global_
+# affexp's method: the thesis' pipeline with the changes that the scene benchmark showed to
+# make plans reach their goals (docs/science.md has the ablation: every change alone and
+# together against method=thesis). Each change is its own component or setting, so any of
+# them can be switched back on the command line.
+defaults:
+  - override /collect/sampler: coverage
+  - override /clusterer: kmeans
+  - override /classifier: svm
+  - override /effect_predictor: neighbors
+  - override /planner: bfs
+
+method:
+  name: affexp
+learn:
+  prototype: mean
+  kind_weights: {}
+  null_effect: 0.002
+  min_class_size: 5
+execute:
+  monitor: goal

@@ -1,0 +1,114 @@
+"""The scene benchmark: witnesses that really work, negatives that cannot, a fixed seeded set."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from omegaconf import OmegaConf
+
+from affexp import registry
+from affexp.benchmark.generate import generate_benchmark, load_benchmark
+from affexp.benchmark.summary import goal_metrics, wilson
+from affexp.execution.goal_files import GoalConfigs
+from affexp.execution.outcomes import Execution, SuccessCriteria, judge
+from affexp.execution.scenarios import Scenario
+from affexp.simulators.spec import RobotSpec
+from affexp.types import Scene
+
+EXECUTE = Path(__file__).resolve().parents[2] / "conf" / "execute" / "default.yaml"
+SIM = {"name": "kinematic", "scanner": {"rows": 90, "cols": 90}}
+FEATURES = {"name": "range_grid"}
+
+
+def params(**changes: object) -> dict:
+    cfg = OmegaConf.to_container(OmegaConf.load(EXECUTE))
+    p = dict(cfg["generators"]["benchmark"])
+    p.update(positives=3, negatives=2)
+    p.update(changes)
+    return p
+
+
+@pytest.fixture(scope="module")
+def generated() -> list[dict]:
+    scenarios, _ = generate_benchmark(params(), SIM, FEATURES)
+    return scenarios
+
+
+def test_every_positive_witness_reaches_its_goal_by_ground_truth(generated: list[dict]) -> None:
+    sim = registry.build("simulator", SIM)
+    goals = GoalConfigs()
+    robot = RobotSpec()
+    positives = [s for s in generated if s["meta"]["benchmark"]["kind"] == "positive"]
+    assert {s["goal"] for s in positives} == {"advance", "approach", "lift", "stack"}
+    for s in positives:
+        witness = s["meta"]["benchmark"]["witness"]
+        assert 1 <= len(witness) <= 5 and s["expect_plan"] is True
+        start = sim.reset(Scene.from_dict(s["scene"]), seed=0)
+        after = [sim.act(a) for a in witness]
+        criteria = SuccessCriteria.from_config(goals.get(s["goal"])["success"], s["goal"])
+        assert judge(criteria, Execution(start, tuple(witness), tuple(after)), robot).success, s["name"]
+        assert not judge(criteria, Execution(start, (), ()), robot).success, f"{s['name']} holds at the start"
+
+
+def test_negatives_lack_what_their_goal_physically_needs(generated: list[dict]) -> None:
+    negatives = [Scenario.from_dict(s) for s in generated if s["meta"]["benchmark"]["kind"] == "negative"]
+    assert {s.goal for s in negatives} == {"approach", "lift", "stack"}   # advance has none
+    for s in negatives:
+        assert s.expect_plan is False
+        boxes = [o for o in s.scene.objects if o.shape == "box"] + ([s.scene.crane_load] if s.scene.crane_load else [])
+        if s.goal == "lift":
+            assert not [o for o in s.scene.objects if o.shape == "box"], s.name
+        elif s.goal == "stack":
+            assert len(boxes) <= 1, s.name
+        else:   # five actions bring the front at most 2.0 m + a 0.35 m gap from the start
+            assert all(math.hypot(*o.position) - o.footprint_radius > 0.225 + 2.0 + 0.35 for o in s.scene.objects)
+
+
+def test_the_set_is_a_function_of_its_seed(generated: list[dict]) -> None:
+    again, _ = generate_benchmark(params(goals=["lift"]), SIM, FEATURES)
+    assert again == [s for s in generated if s["goal"] == "lift"]
+    other, _ = generate_benchmark(params(goals=["lift"], seed=7), SIM, FEATURES)
+    assert [s["scene"] for s in other] != [s["scene"] for s in again]
+
+
+def test_the_benchmark_is_generated_once_then_read_from_the_cache(tmp_path) -> None:
+    p = params(goals=["approach"], positives=2, negatives=1)
+    first = load_benchmark(p, SIM, FEATURES, tmp_path)
+    files = list((tmp_path / "benchmark").glob("*/scenarios.yaml"))
+    assert len(files) == 1 and len(first) == 3
+    stamp = files[0].stat().st_mtime_ns
+    assert [s.to_dict() for s in load_benchmark(p, SIM, FEATURES, tmp_path)] == [s.to_dict() for s in first]
+    assert files[0].stat().st_mtime_ns == stamp
+
+
+def test_wilson_interval_matches_known_values() -> None:
+    lo, hi = wilson(45, 50)
+    assert lo == pytest.approx(0.7864, abs=1e-3) and hi == pytest.approx(0.9565, abs=1e-3)
+    assert all(math.isnan(v) for v in wilson(0, 0))
+    assert wilson(0, 10)[0] == 0.0 and wilson(10, 10)[1] == pytest.approx(1.0)
+
+
+def _line(kind: str, found: bool, success: bool | None, plan: list[str], witness: int,
+          detections: bool = False) -> dict:
+    return {"goal": "lift", "meta": {"benchmark": {"kind": kind, "witness_length": witness}},
+            "plan_found": found, "plan": plan, "executed": found, "success": success, "without_replan": None,
+            "detections": [{}] if detections else [], "nodes_expanded": 10, "timings": {"plan_s": 0.5},
+            "noop_steps": []}
+
+
+def test_goal_metrics_count_what_they_say() -> None:
+    rows = [
+        _line("positive", True, True, ["move-forward", "lift"], 2),
+        _line("positive", True, False, ["lift"], 2, detections=True),
+        _line("positive", False, None, [], 3),
+        _line("positive", True, True, ["turn-left", "move-forward", "move-forward", "lift"], 3, detections=True),
+        _line("negative", True, False, ["lift"], 0),
+        _line("negative", False, None, [], 0),
+    ]
+    m = goal_metrics(rows)
+    assert m["positives"] == 4 and m["negatives"] == 2
+    assert m["success"] == 0.5 and m["false_plans"] == 0.5
+    assert m["extra_steps"] == 0.0          # +0, -1, +1
+    assert m["monitor_precision"] == pytest.approx(1 / 2) and m["monitor_recall"] == pytest.approx(1 / 2)
