@@ -157,3 +157,50 @@ def test_unstable_instances_are_dropped_and_every_action_starts_from_the_same_st
     assert [obs.tension for _, obs, _ in raw.afters] == [1.0, 3.0]  # each from tension 0, not accumulated
     assert sim.restores == 3 and raw.before.tension == 0.0
     assert raw.before.ranges.dtype == np.float32  # stored form
+
+
+# ------------------------------------------------------------- collect/sampler=coverage
+COVERAGE = DEFAULT.parent / "coverage.yaml"
+
+
+def coverage(**changes: object):
+    from affexp.collection.sampler import build_sampler
+
+    node = yaml.safe_load(COVERAGE.read_text())
+    node.update(changes)
+    return build_sampler(node)
+
+
+def test_samplers_are_built_by_name_and_unknown_keys_are_one_line_errors() -> None:
+    from affexp.collection.coverage import CoverageSampler
+    from affexp.collection.sampler import build_sampler
+
+    assert isinstance(coverage(), CoverageSampler)
+    assert isinstance(build_sampler(sampler_node()), SamplerConfig)     # no name: the thesis' sampler
+    with pytest.raises(ConfigError, match="unknown sampler 'nope'; available: coverage, single_object"):
+        build_sampler({**sampler_node(), "name": "nope"})
+    with pytest.raises(ConfigError, match="shares must be >= 0 and sum to 1"):
+        coverage(placement={"area": 0.5, "magnet": 0.5, "one_action": 0.5})
+
+
+def test_coverage_settings_are_seeded_and_put_objects_where_the_magnet_meets_them() -> None:
+    from affexp.simulators.spec import RobotSpec
+
+    s = coverage()
+    a = [s.sample(setting_streams(0, i)[0]) for i in range(400)]
+    assert [x.to_json() for x in a[:20]] == [s.sample(setting_streams(0, i)[0]).to_json() for i in range(20)]
+    robot = RobotSpec()
+    magnet = coverage(placement={"area": 0.0, "magnet": 1.0, "one_action": 0.0}, n_objects={"none": 0, "one": 1, "two": 0})
+    under = [magnet.sample(setting_streams(0, i)[0]).objects[0] for i in range(200)]
+    assert {o.shape for o in under} == {"box", "sphere"}      # lift meets boxes and balls under the magnet
+    for o in under:   # the magnet's axis (x = 0.325, y = 0) is over the object; its near side clears the body
+        half = o.size[0] / 2 if o.shape == "sphere" else \
+            0.5 * (o.size[0] * abs(math.cos(o.yaw)) + o.size[1] * abs(math.sin(o.yaw)))
+        assert o.position[0] - half >= robot.length / 2 + 0.01 - 1e-9
+        assert o.position[0] - half < robot.magnet_x - 0.02 and abs(o.position[1]) <= 0.015
+    counts = [len(x.objects) for x in a]
+    assert 0.2 < counts.count(2) / len(a) < 0.4 and counts.count(0) < 0.15 * len(a)
+    loaded = [x for x in a if x.crane_load is not None]
+    assert 0.2 < len(loaded) / len(a) < 0.4
+    stacks = [x for x in loaded if x.objects and x.objects[0].shape == "box" and math.hypot(*x.objects[0].position) < 0.45]
+    assert len(stacks) >= 0.15 * len(loaded)                  # drop meets a box under the magnet

@@ -1,0 +1,101 @@
+"""Effect predictors and effect classes on data whose answer is known."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sklearn.base import clone
+
+from affexp import registry
+from affexp.errors import ConfigError
+from affexp.features.layout import Block, FeatureLayout
+from affexp.learning.effect_classes import effect_classes, merge_small, null_mask
+from affexp.learning.effect_predictors import NeighborEffects, PrototypeEffects
+
+
+def data() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Two classes; an instance's effect is its first entity feature times (1, -1)."""
+    X = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [10.0, 0.0], [11.0, 0.0]])
+    effects = np.stack([X[:, 0], -X[:, 0]], axis=1)
+    labels = np.array([0, 0, 0, 1, 1])
+    return X, effects, labels
+
+
+def test_one_neighbour_returns_the_real_effect_of_the_nearest_instance_of_the_class() -> None:
+    X, effects, labels = data()
+    p = NeighborEffects(n_neighbors=1).fit(X, effects, labels)
+    got = p.predict(np.array([[1.2, 0.0], [1.2, 0.0], [10.9, 0.0]]), np.array([0, 1, 1]))
+    # class 0's nearest is row 1; forced to class 1, the nearest member is row 3 (10), then row 4 (11)
+    np.testing.assert_allclose(got, [[1.0, -1.0], [10.0, -10.0], [11.0, -11.0]])
+
+
+def test_more_neighbours_average_and_small_classes_are_padded() -> None:
+    X, effects, labels = data()
+    p = NeighborEffects(n_neighbors=3).fit(X, effects, labels)
+    np.testing.assert_allclose(p.predict(np.array([[0.1, 0.0]]), np.array([0])), [[1.0, -1.0]])   # rows 0, 1, 2
+    np.testing.assert_allclose(p.predict(np.array([[0.1, 0.0]]), np.array([1])), [[10.5, -10.5]])  # only 2 members
+    everywhere = NeighborEffects(n_neighbors=1, within_class=False).fit(X, effects, labels)
+    np.testing.assert_allclose(everywhere.predict(np.array([[9.0, 0.0]]), np.array([0])), [[10.0, -10.0]])
+
+
+def test_distance_weights_favour_the_nearer_instance() -> None:
+    X, effects, labels = data()
+    p = NeighborEffects(n_neighbors=2, weights="distance").fit(X, effects, labels)
+    got = p.predict(np.array([[0.25, 0.0]]), np.array([0]))[0, 0]
+    assert 0.0 < got < 0.5     # 0.75 * 0 + 0.25 * 1 (inverse distances 4 and 4/3)
+
+
+def test_predictors_follow_the_estimator_contract_and_report_their_bounds() -> None:
+    X, effects, labels = data()
+    for est in (NeighborEffects(n_neighbors=2), PrototypeEffects()):
+        assert clone(est).get_params() == est.get_params()
+    p = NeighborEffects().fit(X, effects, labels)
+    np.testing.assert_allclose(p.bounds_[0], [0.0, -11.0])
+    np.testing.assert_allclose(p.bounds_[1], [11.0, 0.0])
+    proto = PrototypeEffects().fit(X, effects, labels, np.array([[1.0, -1.0], [10.5, -10.5]]))
+    np.testing.assert_allclose(proto.predict(X[:2], np.array([1, 0])), [[10.5, -10.5], [1.0, -1.0]])
+    assert registry.build("effect_predictor", {"name": "neighbors", "n_neighbors": 3}).n_neighbors == 3
+    with pytest.raises(ConfigError, match="n_neighbors"):
+        NeighborEffects(n_neighbors=0).fit(X, effects, labels)
+
+
+def layout() -> FeatureLayout:
+    return FeatureLayout([Block("scan.mean", "scanner", (2, 5), 8.0), Block("encoder.translation", "encoders", (), 1.6)])
+
+
+def test_null_effects_are_those_with_no_encoder_and_almost_no_scanner_change() -> None:
+    lay = layout()
+    feats = np.arange(11)
+    v = np.zeros((4, 11))
+    v[1, 10] = 0.4           # a free move: the encoder changed
+    v[2, 0] = 1.0            # one scanner feature of ten changed (10 %)
+    v[3, :3] = 0.01          # below 2 % of 8 m
+    assert null_mask(v, feats, lay, 0.02, 0.05).tolist() == [True, False, False, True]
+    assert null_mask(v, feats, lay, 0.02, 0.10).tolist() == [True, False, True, True]
+
+
+def test_small_classes_merge_into_the_nearest_and_the_null_class_stays() -> None:
+    scaled = np.array([[0.0], [0.0], [5.0], [5.1], [5.2], [9.0]])
+    merged = merge_small(scaled, np.array([0, 0, 1, 1, 1, 2]), min_size=2, keep=0)
+    assert merged.tolist() == [0, 0, 1, 1, 1, 1]
+    assert merge_small(scaled, np.array([0, 1, 1, 1, 1, 1]), min_size=2, keep=0).tolist() == [0, 1, 1, 1, 1, 1]
+
+
+def test_effect_classes_put_nothing_changed_in_class_zero_before_clustering() -> None:
+    lay = layout()
+    feats = np.arange(11)
+    v = np.zeros((6, 11))
+    v[3:, 10] = 0.4
+    v[5, 10] = 0.05
+    seen = []
+
+    def cluster(x: np.ndarray) -> np.ndarray:
+        seen.append(len(x))
+        return (x[:, -1] > 0.1).astype(int)
+
+    labels = effect_classes(v, v, feats, lay, cluster=cluster, change_threshold=0.02, null_effect=0.0,
+                            min_class_size=0)
+    assert seen == [3] and labels.tolist() == [0, 0, 0, 2, 2, 1]
+    thesis = effect_classes(v, v, feats, lay, cluster=cluster, change_threshold=0.02, null_effect=None,
+                            min_class_size=0)
+    assert seen[-1] == 6 and thesis.tolist() == [0, 0, 0, 1, 1, 0]
