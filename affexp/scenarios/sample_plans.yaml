@@ -1,8 +1,9 @@
-# The thesis' sample plans (figures 7.2 and 7.3): three scenes for each of the four goals.
+# The thesis' sample plans (figures 7.2 and 7.3): three scenes for each of the four goals,
+# and the second stacking scene of figure 7.3 b (two boxes, the crane empty).
 # Geometry (affexp/simulators/spec.py): the robot's body spans x in [-0.225, 0.225] and
 # y in [-0.165, 0.165]; the magnet hangs at x = 0.325, y = 0; move-forward is 0.40 m and
 # a turn 45 deg. Object sizes and masses lie in the ranges the collection samples
-# (conf/collect/default.yaml): boxes 5-7 kg block the robot but can be lifted, spheres of
+# (conf/collect/sampler/): boxes 5-7 kg block the robot but can be lifted, spheres of
 # 1 kg roll away when pushed.
 scenarios:
   # ---- advance: 1.2 m forward, heading kept (figure 7.2, first row)
@@ -93,3 +94,13 @@ scenarios:
       objects:
         - {shape: box, size: [0.15, 0.15, 0.15], position: [0.523, 0.523], yaw: 0.785398, mass: 6.0}
       crane_load: {shape: box, size: [0.15, 0.15, 0.15], position: [0.0, 0.0], mass: 6.0}
+  - name: stack/two-boxes
+    goal: stack
+    expect_plan: true
+    scene:
+      # figure 7.3 b: the crane is empty; lift the box in front, turn left towards the other
+      # one (45 deg to the left, its near side 30 cm from the robot's centre so the turn
+      # clears it), drop
+      objects:
+        - {shape: box, size: [0.15, 0.15, 0.12], position: [0.34, 0.0], mass: 6.0}
+        - {shape: box, size: [0.15, 0.15, 0.12], position: [0.2687, 0.2687], yaw: 0.785398, mass: 6.0}

@@ -11,27 +11,25 @@ from affexp.execution.goal_files import GoalConfigs, available_goals
 from affexp.execution.results import FIELDS, check_result, read_results, write_results
 from affexp.execution.scenarios import Scenario, load_scenarios, parse_scenarios, robustness_grid
 from affexp.execution.settings import ExecuteSettings
-from affexp.simulators.spec import RobotSpec
 from affexp.types import Scene, SceneObject
 
 
-def test_sample_plans_has_three_scenes_per_thesis_goal():
+def test_sample_plans_has_the_thesis_scenes_of_every_goal():
     scenarios = load_scenarios("sample_plans")
     by_goal: dict[str, list[Scenario]] = {}
     for s in scenarios:
         by_goal.setdefault(s.goal, []).append(s)
-    assert {g: len(v) for g, v in by_goal.items()} == {"advance": 3, "approach": 3, "lift": 3, "stack": 3}
-    assert all(s.scene.crane_load is not None for s in by_goal["stack"])
+    assert {g: len(v) for g, v in by_goal.items()} == {"advance": 3, "approach": 3, "lift": 3, "stack": 4}
+    assert sum(s.scene.crane_load is not None for s in by_goal["stack"]) == 3   # 7.3 a; 7.3 b starts empty
     assert any(s.expect_plan is False for s in by_goal["lift"])  # "no liftable object"
 
 
 def test_sample_scenes_leave_the_robot_body_free():
-    robot = RobotSpec()
+    from affexp.simulators.kinematic import KinematicSimulator
+
+    sim = KinematicSimulator(scanner={"rows": 10, "cols": 10})
     for s in load_scenarios("sample_plans"):
-        for o in s.scene.objects:
-            near_x = o.position[0] - (o.size[0] / 2 if o.shape == "box" else o.size[0] / 2)
-            if abs(o.position[1]) < robot.width / 2 + o.footprint_radius:
-                assert near_x > robot.length / 2, f"{s.name}: object overlaps the body"
+        sim.reset(s.scene, seed=0)    # an object overlapping the body (or another one) is refused
 
 
 def test_robustness_grid_cells():
