@@ -17,6 +17,7 @@ defaults:
   # The thesis' method (method=thesis) or affexp's (method=affexp, the default): which
   # sampler, clusterer, effect predictor, planner and monitor, with their settings.
   - method: affexp
+  - ablation: null
   - experiment: null
   - debug: null
 

@@ -148,15 +148,15 @@ class _Run:
         execution = outcome = None
         baseline: tuple[ExecutionResult, Outcome | None] | None = None
         if self.execute and plan.found:
-            goal = Goal.from_config(goal_cfg, self.model.layout)
-            execution, outcome = _execute(self.executor, plan, entity, start, criteria, self.robot, i, goal=goal)
+            target = Goal.from_config(goal_cfg, self.model.layout)
+            execution, outcome = _execute(self.executor, plan, entity, start, criteria, self.robot, i, goal=target)
             if self.settings.replan:
                 baseline = (execution, outcome)
                 if execution.detections:  # otherwise replanning would change nothing
                     start = self._reset(i, scenario, seed, f"{scenario.name} (replanning)")
                     replanner = make_replanner(self.model, goal_cfg, self.planner_cfg)
                     execution, outcome = _execute(self.executor, plan, entity, start, criteria, self.robot, i,
-                                                  replanner=replanner, goal=goal)
+                                                  replanner=replanner, goal=target)
             self.rec.log_text(f"scenario {i} {scenario.name}: success {None if outcome is None else outcome.success}")
         t3 = time.perf_counter()
         timings = {"perceive_s": t1 - t0, "plan_s": t2 - t1, "execute_s": t3 - t2, "total_s": t3 - t0,

@@ -1,0 +1,8 @@
+# @package _global_
+# Ablation (docs/science.md): effect classes with a "nothing happened" class and no
+# classes of a handful of outliers (affexp/learning/effect_classes.py).
+learn:
+  null_effect: 0.002
+  min_class_size: 5
+ablation:
+  name: classes
