@@ -131,5 +131,6 @@ class NeighborEffects(BaseEstimator):
         rows = np.where(valid, idx, 0)
         out = np.zeros((len(rows), self.effects_.shape[1]))
         for j in range(rows.shape[1]):       # k sparse row gathers, each B x d
-            out += w[:, j:j + 1] * self.effects_[rows[:, j]].toarray()
+            part = self.effects_[rows[:, j]]
+            out += w[:, j:j + 1] * (part.toarray() if sparse.issparse(part) else part)
         return out
