@@ -17,9 +17,9 @@ fi
 if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
     echo "run.sh: installing affexp, the DART plugin and test tools into $VENV (first use takes a few minutes)" >&2
     "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
-    # compat-mode editable install: Hydra finds plugins by scanning the hydra_plugins namespace
-    # package, which the default (strict) editable mode hides behind an import hook.
-    "$VENV/bin/python" -m pip install -q -e ".[test,joblib,ray]" --config-settings editable_mode=compat
+    # Editable installs (package-dir "." in the pyproject files makes them plain .pth entries,
+    # so Hydra's scan of the hydra_plugins namespace finds affexp's search-path plugin).
+    "$VENV/bin/python" -m pip install -q -e ".[test,joblib,ray,tune]"
     "$VENV/bin/python" -m pip install -q -e plugins/affexp-dart
     echo "$want" > "$STAMP"
 fi

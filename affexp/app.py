@@ -7,6 +7,8 @@ job's output directory, attached to the run). A job that fails ends its run as F
 
 from __future__ import annotations
 
+import logging
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +20,8 @@ from omegaconf import DictConfig, OmegaConf
 from affexp.errors import AffexpError
 from affexp.recording import Recorder
 from affexp.tracking import Tracker, default_tracking_uri
+
+log = logging.getLogger("affexp")
 
 
 def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = None,
@@ -67,25 +71,39 @@ def _git_commit() -> str:
 
 
 @hydra.main(version_base="1.3", config_path="pkg://affexp.conf", config_name="config")
-def hydra_entry(cfg: DictConfig) -> dict[str, Any]:
+def hydra_entry(cfg: DictConfig) -> Any:
+    """The task function. Returns the job's metrics, or - when the config names an
+    ``objective`` metric (``experiment=tune``) - that metric alone, as sweepers such as
+    Optuna expect; a sweep job that fails returns NaN then (a failed trial)."""
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
+    from affexp.pipeline import print_summary
+
     hc = HydraConfig.get()
     multirun = hc.mode == RunMode.MULTIRUN
+    overrides = list(hc.overrides.task)
+    header = f"job {hc.job.num}: {' '.join(overrides) or '(defaults)'}" if multirun else None
+    if header:
+        log.info(header)
+    objective = cfg.get("objective")
     try:
-        from affexp.sweeps import parent_run_id
+        from affexp.sweeps import find_parent
 
-        parent = parent_run_id() if multirun else None
-        result = run(cfg, hc.runtime.output_dir, list(hc.overrides.task), parent_run_id=parent)
+        parent = find_parent(cfg.tracking, str(hc.sweep.dir)) if multirun else None
+        result = run(cfg, hc.runtime.output_dir, overrides, parent_run_id=parent)
     except AffexpError as exc:
-        print(f"affexp: error: {exc}", file=sys.stderr)
+        log.error("affexp: error: %s", exc)
         if multirun:
             # The child run is already FAILED; the other jobs go on, and the sweep's parent
             # run (and the exit status) report the failure when the sweep ends.
-            return {"error": str(exc)}
+            return math.nan if objective else {"error": str(exc)}
         sys.exit(2)
-    from affexp.pipeline import print_summary
-
-    print_summary(result)
+    print_summary(result, header=header)
+    if objective:
+        if objective not in result:
+            log.error("affexp: error: objective %r is not among the job's metrics (%s)", objective,
+                      ", ".join(sorted(k for k in result if "/" in k)))
+            return math.nan
+        return float(result[objective])
     return result

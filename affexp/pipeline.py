@@ -144,11 +144,13 @@ def _load_model(ref: str, cfg: DictConfig) -> Any:
     return load_model_ref(str(ref), cfg)
 
 
-def print_summary(result: dict[str, Any]) -> None:
-    """What the job did and where to look, printed at the end of a run."""
+def print_summary(result: dict[str, Any], header: str | None = None) -> None:
+    """What the job did and where to look, printed at the end of a run (under ``header``,
+    a sweep job's number and overrides, so parallel jobs' outputs can be told apart)."""
+    from affexp.output import emit
     from affexp.stages.evaluate import format_results_table
 
-    lines = []
+    lines = [f"== {header} =="] if header else []
     if "dataset_hash" in result:
         lines.append(f"dataset  {result['dataset_hash']}  {result['dataset_dir']}")
     if "model_hash" in result:
@@ -164,4 +166,4 @@ def print_summary(result: dict[str, Any]) -> None:
         lines.append(f"rerun recording: rerun {rrd}")
     if result.get("results_file"):
         lines.append(f"results: {result['results_file']}")
-    print("\n".join(lines))
+    emit("\n".join(lines))

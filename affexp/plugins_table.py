@@ -1,19 +1,20 @@
-"""``affexp plugins``: every registered component, who provides it and whether it imports."""
+"""``affexp plugins``: every registered component, who provides it and whether it works.
+
+A component works when its entry point imports and a config package ships its option
+file (``clusterer/<name>.yaml``): without the file ``clusterer=<name>`` cannot select it.
+"""
 
 from __future__ import annotations
 
 from affexp import registry
+from affexp.tables import format_table
 
 
 def print_plugins() -> int:
-    rows = registry.describe()
-    header = ("group", "name", "distribution", "version", "status", "entry point")
-    table = [header]
-    for info in rows:
-        problem = registry.check_importable(info)
-        table.append((info.group, info.name, info.distribution, info.version,
-                      "ok" if not problem else f"BROKEN ({problem})", info.value))
-    widths = [max(len(r[i]) for r in table) for i in range(len(header) - 1)]
-    for r in table:
-        print("  ".join(c.ljust(w) for c, w in zip(r, widths)) + "  " + r[-1])
+    rows = []
+    for info in registry.describe():
+        problem = registry.check_component(info)
+        rows.append((info.group, info.name, info.distribution, info.version,
+                     "ok" if not problem else f"BROKEN ({problem})", info.value))
+    print(format_table(("group", "name", "distribution", "version", "status", "entry point"), rows))
     return 0

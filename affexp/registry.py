@@ -29,6 +29,20 @@ GROUPS: dict[str, str] = {
 #: Entry points whose value is a package holding Hydra config files (``pkg://`` path).
 CONFIG_GROUP = "affexp.hydra_conf"
 
+#: Options that come with an optional install: (Hydra group, option name prefix) -> what to run.
+INSTALL_HINTS: dict[tuple[str, str], str] = {
+    ("simulator", "dart"): "the DART simulator is a plugin: pip install 'affexp[dart]'",
+    ("hydra/launcher", "joblib"): "launchers are optional extras: pip install 'affexp[joblib]'",
+    ("hydra/launcher", "submitit"): "launchers are optional extras: pip install 'affexp[submitit]'",
+    ("hydra/launcher", "ray"): "launchers are optional extras: pip install 'affexp[ray-launcher]'",
+    ("hydra/sweeper", "optuna"): "the Optuna sweeper is an optional extra: pip install 'affexp[tune]'",
+}
+
+
+def install_hint(group: str, name: str) -> str:
+    """What to install for a known optional option (``simulator=dart``), else ''."""
+    return next((hint for (g, prefix), hint in INSTALL_HINTS.items() if g == group and name.startswith(prefix)), "")
+
 
 @dataclass(frozen=True)
 class PluginInfo:
@@ -69,8 +83,10 @@ def load(group: str, name: str) -> Any:
     """The class or factory registered as ``name`` in ``group``, imported now."""
     eps = _entry_points(_ep_group(group))
     if name not in eps:
+        hint = install_hint(group, name)
         raise UnknownComponentError(
             f"unknown {group} {name!r}; available: {', '.join(sorted(eps)) or '(none installed)'}"
+            + (f"; {hint}" if hint else "")
         )
     try:
         return eps[name].load()
@@ -139,3 +155,40 @@ def check_importable(info: PluginInfo) -> str:
     except Exception as exc:  # noqa: BLE001 - reported, never raised
         return f"{type(exc).__name__}: {exc}"
     return ""
+
+
+def config_file(group: str, name: str) -> str | None:
+    """``<package>/<group>/<name>.yaml`` of the first ``affexp.hydra_conf`` package holding it.
+
+    A component is selectable (``clusterer=halfsplit``) only if some config package ships
+    its option file: the entry point alone is not enough.
+    """
+    from importlib import resources
+
+    for ep in sorted(_entry_points(CONFIG_GROUP).values(), key=lambda e: (e.value != "affexp.conf", e.name)):
+        try:
+            if resources.files(ep.value).joinpath(group, f"{name}.yaml").is_file():
+                return f"{ep.value}/{group}/{name}.yaml"
+        except (ModuleNotFoundError, TypeError, OSError):
+            continue
+    return None
+
+
+def missing_config_message(group: str, name: str) -> str | None:
+    """The error for a component that is registered but has no option file, else None."""
+    if group not in GROUPS or name not in _entry_points(GROUPS[group]):
+        return None
+    ep = _entry_points(GROUPS[group])[name]
+    dist = getattr(ep, "dist", None)
+    who = f"{dist.name} {dist.version}" if dist else ep.value
+    return (f"{group} {name!r} is registered (by {who}) but has no config file {group}/{name}.yaml in Hydra's "
+            f"search path; its distribution must ship that file as package data in a package it registers "
+            f"under the {CONFIG_GROUP!r} entry points (see the README's plugin section)")
+
+
+def check_component(info: PluginInfo) -> str:
+    """'' if the component imports and (for a component group) has its config file, else why not."""
+    problem = check_importable(info)
+    if not problem and info.group in GROUPS and config_file(info.group, info.name) is None:
+        problem = f"no config file {info.group}/{info.name}.yaml in any {CONFIG_GROUP} package"
+    return problem

@@ -64,9 +64,10 @@ class Tracker:
 
         from mlflow.tracking import MlflowClient
 
-        # MLflow announces creating/upgrading the SQLite tables at INFO on every new store.
-        for name in ("mlflow.store.db.utils", "alembic"):
-            logging.getLogger(name).setLevel(logging.WARNING)
+        # MLflow announces creating/upgrading the SQLite tables at INFO on every new store,
+        # and logs a traceback for every "database is locked" that _retry then retries.
+        logging.getLogger("alembic").setLevel(logging.WARNING)
+        logging.getLogger("mlflow.store.db.utils").setLevel(logging.CRITICAL)
         check_reachable(uri)
         client = MlflowClient(tracking_uri=uri)
         exp_id = ensure_experiment(client, experiment)
@@ -190,13 +191,20 @@ def _param_str(v: Any) -> str:
     return s if len(s) <= _MAX_PARAM else s[: _MAX_PARAM - 12] + "...truncated"
 
 
+def _is_transient(exc: BaseException) -> bool:
+    """MLflow's SQL store reports SQLite's "database is locked" (a parallel job writing)
+    as an ``MlflowException`` with error code TEMPORARILY_UNAVAILABLE."""
+    from mlflow.exceptions import MlflowException
+    from mlflow.protos.databricks_pb2 import TEMPORARILY_UNAVAILABLE, ErrorCode
+
+    return isinstance(exc, MlflowException) and exc.error_code == ErrorCode.Name(TEMPORARILY_UNAVAILABLE)
+
+
 def _retry(fn: Any, attempts: int = 8, delay: float = 0.2) -> Any:
-    """Retry on SQLite 'database is locked' from parallel jobs sharing one store."""
-    for i in range(attempts):
-        try:
-            return fn()
-        except Exception as exc:  # noqa: BLE001
-            if "locked" not in str(exc).lower() or i == attempts - 1:
-                raise
-            time.sleep(delay * (2 ** i))
-    return None
+    """``fn()``, retried with exponential backoff while the store is temporarily unavailable."""
+    import tenacity
+
+    retrying = tenacity.Retrying(retry=tenacity.retry_if_exception(_is_transient),
+                                 stop=tenacity.stop_after_attempt(attempts),
+                                 wait=tenacity.wait_exponential(multiplier=delay, max=30), reraise=True)
+    return retrying(fn)

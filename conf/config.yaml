@@ -15,6 +15,7 @@ defaults:
   - execute: default
   - experiment: null
   - debug: null
+  - override hydra/job_logging: affexp
 
 # One seed drives DART, numpy and scikit-learn (every stage derives its own streams from it).
 seed: 0
@@ -47,4 +48,9 @@ hydra:
     dir: runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
+    name: affexp      # the log file (affexp.log) and the help text say affexp, not the module name
     chdir: false
+  callbacks:
+    # One MLflow parent run per sweep, a child run per job (affexp/sweeps.py).
+    mlflow_sweep:
+      _target_: affexp.sweeps.MlflowSweepCallback

@@ -16,7 +16,7 @@ from affexp.collection.backends import BACKENDS
 from affexp.collection.sampler import SamplerConfig
 from affexp.data.hashing import FORMAT
 from affexp.errors import ConfigError
-from affexp.stages.cache import config_hash
+from affexp.files import config_hash
 
 
 def _containers(value: Any) -> Any:

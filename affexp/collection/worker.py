@@ -22,7 +22,7 @@ import numpy as np
 from affexp.collection.interaction import Timings, build_setting, extract, interact
 from affexp.collection.sampler import SamplerConfig
 from affexp.data import chunks
-from affexp.stages.cache import atomic_file
+from affexp.files import atomic_file
 from affexp.data.hashing import combine
 from affexp.data.records import FEATURE_DTYPE, as_features, effect_of
 

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from affexp.errors import DataError
-from affexp.stages.cache import atomic_file
+from affexp.files import atomic_file
 
 MAGIC = b"AFXC"
 VERSION = 1

@@ -10,10 +10,7 @@ run killed during finalisation simply finalises again.
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -24,7 +21,7 @@ from affexp.data.chunks import CHUNK_DIR, FeatChunk, RawChunk, feat_path, raw_pa
 from affexp.data.hashing import FORMAT, dataset_hash, plain
 from affexp.data.records import FEATURE_DTYPE
 from affexp.errors import DataError
-from affexp.stages.cache import atomic_write_text
+from affexp.files import atomic_path, atomic_write_text
 
 MANIFEST = "manifest.json"
 ENTITIES = "entities.npy"
@@ -41,10 +38,8 @@ def _open_pairs(root: Path, plan: Sequence[tuple[int, int]]) -> list[tuple[RawCh
 
 
 def _write_matrix(path: Path, pairs: Sequence[tuple[RawChunk, FeatChunk]], which: str, n: int, f: int) -> None:
-    """Stream one ``n x f`` matrix into ``path`` via a temporary file and a rename."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
+    """Stream one ``n x f`` matrix into ``path`` (atomically: a temporary file, then a rename)."""
+    with atomic_path(path) as tmp:
         out = np.lib.format.open_memmap(tmp, mode="w+", dtype=FEATURE_DTYPE, shape=(n, f))
         row = 0
         for raw, feat in pairs:
@@ -56,13 +51,6 @@ def _write_matrix(path: Path, pairs: Sequence[tuple[RawChunk, FeatChunk]], which
             row += k
         out.flush()
         del out
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 def finalize(root: Path, plan: Sequence[tuple[int, int]], extra: Mapping[str, Any]) -> dict[str, Any]:

@@ -34,17 +34,16 @@ def _verdict(r: Mapping[str, Any]) -> str:
 
 def format_results_table(results: Sequence[Mapping[str, Any]]) -> str:
     """A short text table: goal, scene, plan, monitor, success."""
-    rows = [("goal", "scene", "plan", "monitor", "success")]
+    from affexp.tables import format_table
+
+    rows = []
     for r in results:
         plan = " ".join(r["plan"]) if r["plan_found"] else "-"
         if r.get("replans"):
             plan += f"  (+{r['replans']} replan{'s' if r['replans'] > 1 else ''})"
         mon = "-" if not r.get("executed") else ("failed" if r.get("detections") else "ok")
         rows.append((str(r["goal"]), str(r["name"]), plan, mon, _verdict(r)))
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    lines = ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in rows]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
+    return format_table(("goal", "scene", "plan", "monitor", "success"), rows)
 
 
 def results_table(results: Sequence[Mapping[str, Any]]) -> dict[str, list[Any]]:
@@ -83,6 +82,9 @@ def summary_metrics(results: Sequence[Mapping[str, Any]]) -> dict[str, float]:
             "plan_found_rate": _rate([r["plan_found"] for r in rs]),
             "executed": float(len(executed)),
             "success_rate": _rate([bool(r["success"]) for r in judged]),
+            # Over every scenario meant to be solvable, a scenario without a plan counting as
+            # not reached: what experiment=tune maximises (success_rate ignores unplanned ones).
+            "goal_reached_rate": _rate([r.get("success") is True for r in rs if r.get("expect_plan") is not False]),
             "monitor_detections": float(sum(bool(r.get("detections")) for r in executed)),
             "detection_rate": _rate([bool(r.get("detections")) for r in executed]),
             "replans": float(sum(int(r.get("replans") or 0) for r in rs)),

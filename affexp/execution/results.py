@@ -20,7 +20,7 @@ from affexp.errors import DataError
 from affexp.execution.executor import ExecutionResult
 from affexp.execution.outcomes import Outcome
 from affexp.execution.scenarios import Scenario
-from affexp.stages.cache import atomic_write_text
+from affexp.files import atomic_write_text
 from affexp.types import GroundTruth, Plan
 
 SCHEMA_VERSION = 1

@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from affexp.errors import DataError
-from affexp.stages.cache import atomic_write_bytes
+from affexp.files import atomic_write_bytes
 
 MAGIC = b"AFFEXP-MODEL 1\n"
 

@@ -15,6 +15,8 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from affexp.tables import format_table
+
 #: Relevant effect fractions the thesis reports (6.2.1), for the summary's comparison column.
 THESIS_RELEVANT_EFFECT_FRACTION: dict[str, float] = {
     "move-forward": 0.1002, "turn-left": 0.0970, "turn-right": 0.0947, "lift": 0.1086, "drop": 0.1415,
@@ -46,10 +48,8 @@ def summary_table(report: Mapping[str, Any]) -> str:
             str(r["relevant_entity_features"]),
             "n/a" if acc is None or (isinstance(acc, float) and math.isnan(acc)) else f"{100 * acc:.1f} % ({r['evaluation']})",
         ])
-    widths = [max(len(x) for x in col) for col in zip(head, *rows)]
-    line = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
     clus = report.get("clusterer", {}).get("name", "?")
     clf = report.get("classifier", {}).get("name", "?")
     proto = report.get("settings", {}).get("prototype", "?")
     title = f"learned affordances (clusterer={clus}, classifier={clf}, prototype={proto})"
-    return "\n".join([title, line(head), line(["-" * w for w in widths]), *[line(r) for r in rows]])
+    return format_table(head, rows, title=title)

@@ -49,7 +49,7 @@ from affexp.sequences.report import log_equivalence
 from affexp.sequences.runs import SequenceRun, as_instance, judged, run_sequence
 from affexp.simulators.spec import RobotSpec
 from affexp.stages.evaluate import scenario_seed
-from affexp.stages.cache import atomic_write_text
+from affexp.files import atomic_write_text
 from affexp.stages.plan import plan as plan_stage
 from affexp.tracking import Tracker
 from affexp.types import Plan

@@ -8,37 +8,20 @@ finished. Jobs of a sweep that share a stage's config share its output, across r
 
 from __future__ import annotations
 
-import hashlib
 import json
-import os
-import tempfile
 from collections.abc import Iterator, Mapping
-from contextlib import contextmanager, suppress
+from contextlib import contextmanager
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
+
+# The helpers live at the bottom of the package; re-exported here for existing callers.
+from affexp.files import atomic_file, atomic_write_bytes, atomic_write_text, config_hash, file_lock
+from affexp.files import plain_config as _plain
+
+__all__ = ["COMPLETE", "atomic_file", "atomic_write_bytes", "atomic_write_text", "config_hash", "is_complete",
+           "mark_complete", "stage_dir", "stage_lock"]
 
 COMPLETE = "COMPLETE"
-
-
-def config_hash(parts: Mapping[str, Any]) -> str:
-    """Stable short hash of plain (JSON-serialisable) config parts."""
-    blob = json.dumps(_plain(parts), sort_keys=True, separators=(",", ":"), default=str)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-def _plain(value: Any) -> Any:
-    try:
-        from omegaconf import DictConfig, ListConfig, OmegaConf
-
-        if isinstance(value, (DictConfig, ListConfig)):
-            return OmegaConf.to_container(value, resolve=True)
-    except ImportError:  # pragma: no cover
-        pass
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
 
 
 def stage_dir(cache_dir: str | Path, stage: str, parts: Mapping[str, Any]) -> Path:
@@ -60,41 +43,6 @@ def mark_complete(d: Path, summary: Mapping[str, Any] | None = None) -> None:
 
 
 @contextmanager
-def atomic_file(path: str | Path) -> Iterator[IO[bytes]]:
-    """Stream into a temporary file beside ``path``; fsync and rename it over ``path`` on
-    success, delete it on any error. Readers only ever see no file or the whole file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    with suppress(OSError):  # make the rename itself durable where supported
-        dfd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (see :func:`atomic_file`)."""
-    with atomic_file(path) as f:
-        f.write(data)
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
-
-
-@contextmanager
 def stage_lock(d: str | Path) -> Iterator[None]:
     """Hold an exclusive lock on stage directory ``d``.
 
@@ -102,12 +50,5 @@ def stage_lock(d: str | Path) -> Iterator[None]:
     the others wait and then find it complete. The lock dies with its process, so a killed
     job never leaves the directory locked.
     """
-    import fcntl
-
-    Path(d).mkdir(parents=True, exist_ok=True)
-    with open(Path(d) / ".lock", "a+") as f:
-        fcntl.flock(f.fileno(), fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+    with file_lock(Path(d) / ".lock", waiting=f"another job is computing {d}; waiting for it"):
+        yield

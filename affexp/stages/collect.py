@@ -10,11 +10,10 @@ whatever the number of workers or interruptions. A lock file serialises jobs tha
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import logging
 import sys
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +28,7 @@ from affexp.data import chunks
 from affexp.data.dataset import Dataset
 from affexp.data.store import MANIFEST, chunk_plan, finalize
 from affexp.errors import DataError
+from affexp.files import file_lock
 from affexp.recording import Recorder
 from affexp.stages.cache import is_complete, mark_complete
 from affexp.tracking import Tracker
@@ -38,21 +38,10 @@ __all__ = ["collect", "collect_settings_hash_parts", "reextract_features"]
 log = logging.getLogger(__name__)
 
 
-@contextlib.contextmanager
-def _locked(out_dir: Path) -> Iterator[None]:
+def _locked(out_dir: Path) -> contextlib.AbstractContextManager[None]:
     """Exclusive use of ``out_dir`` while writing it. Its own file, not ``stage_lock``'s
     ``.lock``: a caller holding that one in this process must not deadlock against us."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with open(out_dir / ".collect.lock", "w") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            log.info("another job is writing %s; waiting for it", out_dir)
-            fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+    return file_lock(out_dir / ".collect.lock", waiting=f"another job is writing {out_dir}; waiting for it")
 
 
 def _actions_of(simulator_cfg: Mapping[str, Any]) -> tuple[str, ...]:
