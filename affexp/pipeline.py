@@ -8,7 +8,7 @@ together; each stage is a plain function in :mod:`affexp.stages`.
 
 from __future__ import annotations
 
-import sys
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +16,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from affexp.errors import ConfigError
 from affexp.recording import Recorder
-from affexp.stages.cache import stage_dir, stage_lock
+from affexp.stages.cache import is_complete, stage_dir, stage_lock
 from affexp.tracking import Tracker
+
+log = logging.getLogger(__name__)
 
 STAGES = ("collect", "learn", "plan", "execute", "sequences")
 
@@ -125,15 +127,20 @@ def _collect(cfg: DictConfig, tracker: Tracker, recorder: Recorder) -> Any:
     if explicit:
         return Dataset.load(Path(explicit))
     d = stage_dir(cfg.cache_dir, "collect", collect_key(cfg))
+    log.info("collect: %s %s settings in %s", "loading the" if is_complete(d) else "collecting",
+             cfg.collect.settings, d)
     with stage_lock(d):
         return collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, d, tracker=tracker,
-                       recorder=recorder, progress=sys.stderr.isatty())
+                       recorder=recorder, progress=True)
 
 
 def _learn(cfg: DictConfig, dataset: Any, tracker: Tracker) -> Any:
     from affexp.stages.learn import learn
 
     d = stage_dir(cfg.cache_dir, "learn", learn_key(cfg, dataset.hash))
+    log.info("learn: %s (clusterer=%s, classifier=%s) in %s",
+             "loading the model" if is_complete(d) else f"fitting a model to {len(dataset)} instances",
+             cfg.clusterer.name, cfg.classifier.name, d)
     with stage_lock(d):
         return learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, d, tracker=tracker)
 

@@ -12,6 +12,8 @@ action, the planned effect id and the monitor's verdict.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from affexp.features.layout import FeatureLayout
@@ -39,8 +41,10 @@ class ExecutionRecorder:
     #: Gap (simulated seconds) left on ``sim_time`` between two scenarios.
     GAP = 1.0
 
-    def __init__(self, base: Recorder, layout: FeatureLayout):
+    def __init__(self, base: Recorder, layout: FeatureLayout, on_step: Callable[[str], None] | None = None):
         self.base = base
+        #: Told about every executed step (the stage's progress), recording or not.
+        self.on_step = on_step
         self.layout = layout
         self.scalars = [b.kind for b in layout.blocks if not b.shape]
         self.grid = next((b.kind for b in layout.blocks if b.kind == "scan.mean"), None)
@@ -68,6 +72,8 @@ class ExecutionRecorder:
                  planned: np.ndarray, observed: np.ndarray, status: str) -> None:
         """One executed step: the effect the plan predicted next to the one perceived."""
         self._step += 1
+        if self.on_step is not None:
+            self.on_step(f"scenario {scenario} step {step}: {action}, monitor {status}")
         if not self.enabled or self._current is None:
             return
         rec = self._current

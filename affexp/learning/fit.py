@@ -31,6 +31,7 @@ from affexp.learning.model import ActionModel, AffordanceModel
 from affexp.learning.prototypes import prototypes
 from affexp.learning.relieff import relieff_weights, subsample_per_class
 from affexp.learning.settings import LearnSettings
+from affexp.progress import Progress
 from affexp.types import ACTIONS
 
 STEPS: tuple[str, ...] = ("relevant_effect", "clustering", "prototypes", "relieff", "classifier", "evaluation")
@@ -155,10 +156,13 @@ def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.
     models: dict[str, ActionModel] = {}
     per_action: dict[str, Any] = {}
     start = time.perf_counter()
-    for a in _ordered_actions(actions):
-        rows = np.flatnonzero(actions == a)
-        models[a], per_action[a] = fit_action(entities, effects, rows, a, layout, clusterer=clusterer,
-                                              classifier=classifier, settings=s, seed=seed, timings=timings)
+    order = _ordered_actions(actions)
+    with Progress("learn", len(order), "actions", interval=0, bar=False) as progress:
+        for a in order:
+            rows = np.flatnonzero(actions == a)
+            models[a], per_action[a] = fit_action(entities, effects, rows, a, layout, clusterer=clusterer,
+                                                  classifier=classifier, settings=s, seed=seed, timings=timings)
+            progress.update(1, f"{a}: {len(rows)} instances, {per_action[a]['n_classes']} effect classes")
     timings["total"] = time.perf_counter() - start
     report = {"clusterer": describe("clusterer", clusterer), "classifier": describe("classifier", classifier),
               "settings": s.to_dict(), "seed": int(seed), "layout_fingerprint": layout.fingerprint,

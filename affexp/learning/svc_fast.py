@@ -3,9 +3,16 @@
 libsvm predicts one entity at a time, evaluating the kernel against every support vector
 in a scalar loop: ~1 ms per entity and action at thesis size, which dominates planning
 (each expanded state is classified for every action). The same one-vs-one vote computed
-with a matrix product is ~10x faster on batches. :func:`fast_predict` returns the very
-labels ``clf.predict`` returns (tests check this), or ``None`` for any classifier it does
-not handle, in which case the caller uses ``clf.predict``.
+with a matrix product is ~10x faster on batches (``tests/benchmarks/bench_svc.py``, thesis
+size, 20 classes: 620 vs 58 us per entity on 256-entity batches, 11x on 2048; slower than
+libsvm below ~8 entities, where it declines). :func:`fast_predict` returns the very labels
+``clf.predict`` returns, or ``None`` for any classifier or batch it does not handle, in
+which case the caller uses ``clf.predict``.
+
+It reads libsvm's fitted state through SVC's private ``_dual_coef_``, ``_intercept_`` and
+``_gamma``: ``tests/unit/test_learning_components.py`` checks the labels against the
+installed scikit-learn, pyproject.toml bounds scikit-learn to the versions checked, and if
+the attributes are ever missing this declines instead of failing.
 """
 
 from __future__ import annotations
@@ -18,6 +25,7 @@ from sklearn.preprocessing import StandardScaler
 from sklearn.svm import SVC
 
 _ROWS = 2048  # entities per kernel block: 2048 x 1000 support vectors x 8 B = 16 MB
+_MIN_BATCH = 8  # below this libsvm's per-entity loop is faster than the vote set-up
 
 
 def _parts(clf: Any) -> tuple[StandardScaler | None, SVC] | None:
@@ -37,13 +45,17 @@ def _parts(clf: Any) -> tuple[StandardScaler | None, SVC] | None:
 
 def fast_predict(clf: Any, X: np.ndarray) -> np.ndarray | None:
     """``clf.predict(X)`` for a fitted ``[StandardScaler ->] SVC(kernel="rbf")``, else None."""
+    if len(X) < _MIN_BATCH:
+        return None
     parts = _parts(clf)
     if parts is None:
         return None
     scaler, svc = parts
+    coef = getattr(svc, "_dual_coef_", None)  # libsvm's own signs (the public attribute flips them when binary)
+    intercept = getattr(svc, "_intercept_", None)  # = -rho
+    if coef is None or intercept is None or not hasattr(svc, "_gamma"):
+        return None
     sv = svc.support_vectors_
-    coef = svc._dual_coef_  # libsvm's own signs (the public attribute flips them when binary)
-    intercept = svc._intercept_  # = -rho
     n_sup = svc.n_support_
     starts = np.concatenate([[0], np.cumsum(n_sup)])
     n_classes = len(n_sup)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import sys
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -29,6 +28,7 @@ from affexp.data.dataset import Dataset
 from affexp.data.store import MANIFEST, chunk_plan, finalize
 from affexp.errors import DataError
 from affexp.files import file_lock
+from affexp.progress import Progress
 from affexp.recording import Recorder
 from affexp.stages.cache import is_complete, mark_complete
 from affexp.tracking import Tracker
@@ -82,15 +82,15 @@ def _pending(out_dir: Path, plan: Sequence[tuple[int, int]], rkey: str,
 
 def _run(fn: Any, jobs: Sequence[Any], cfg: CollectConfig, total: int, initial: int, progress: bool,
          desc: str) -> tuple[list[ChunkResult], float]:
-    from tqdm.auto import tqdm
-
+    """Run the chunk jobs; with ``progress``, a bar on a terminal or a log line every 10 s."""
     results: list[ChunkResult] = []
     start = time.perf_counter()
-    with tqdm(total=total, initial=initial, unit="inst", desc=desc, file=sys.stderr, disable=not progress,
-              dynamic_ncols=True, smoothing=0.1) as bar:
+    bar = Progress(desc, total, "instances", initial=initial) if progress else contextlib.nullcontext()
+    with bar:
         for res in run_jobs(fn, jobs, backend=cfg.backend, workers=cfg.workers, ray_address=cfg.ray_address):
             results.append(res)
-            bar.update(sum(res.instances.values()) + sum(res.dropped.values()))
+            if progress:
+                bar.update(sum(res.instances.values()) + sum(res.dropped.values()))
     return results, time.perf_counter() - start
 
 

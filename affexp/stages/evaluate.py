@@ -31,6 +31,7 @@ from affexp.execution.report import (format_results_table, grid_figure, is_grid,
 from affexp.execution.results import build_result, write_results
 from affexp.execution.scenarios import Scenario, load_scenarios
 from affexp.execution.settings import ExecuteSettings
+from affexp.progress import Progress
 from affexp.recording import Recorder
 from affexp.simulators.spec import RobotSpec
 from affexp.tracking import Tracker
@@ -80,19 +81,25 @@ def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker |
     goals = _Goals(cfg, scenarios)
     sim_cfg = _node(cfg, "simulator")
     robot = RobotSpec.from_config(_plain(sim_cfg.get("robot")) or None)
+    stage = "execute" if execute else "plan"
+    progress = Progress(stage, len(scenarios), "scenarios", interval=5.0)
     rec = ExecutionRecorder((recorder or Recorder.disabled()) if settings.record else Recorder.disabled(),
-                            model.layout)
+                            model.layout, on_step=progress.note)
     sim = registry.build("simulator", sim_cfg)
     try:
         run = _Run(cfg, model, sim, settings, goals, robot, rec, execute)
-        results = [run.scenario(i, s, g) for i, (s, g) in enumerate(zip(scenarios, goals.names))]
+        results = []
+        with progress:
+            for i, (s, g) in enumerate(zip(scenarios, goals.names)):
+                progress.note(f"scenario {i} {s.name}: planning")
+                results.append(run.scenario(i, s, g))
+                progress.update(1, f"scenario {i} {s.name}: {_verdict_text(results[-1])}")
     finally:
         sim.set_recorder(None)
         sim.close()
 
     output_dir = Path(output_dir)
     path = write_results(output_dir / RESULTS_FILE, results)
-    stage = "execute" if execute else "plan"
     metrics = summary_metrics(results)
     _log(tracker, stage, results, metrics, path, output_dir, robot)
     return {"results": results, "results_file": str(path), **{f"{stage}/{k}": v for k, v in metrics.items()}}
@@ -151,6 +158,13 @@ class _Run:
                    "replan_s": 0.0 if execution is None else sum(execution.replan_seconds)}
         return build_result(i, scenario, goal, seed, plan, start, execution, outcome, timings,
                             without_replan=baseline)
+
+
+def _verdict_text(result: Mapping[str, Any]) -> str:
+    if not result["plan_found"]:
+        return "no plan"
+    plan = " ".join(result["plan"]) or "(empty plan)"
+    return plan if result.get("success") is None else f"{plan}, goal {'reached' if result['success'] else 'missed'}"
 
 
 def _execute(executor: Executor, plan: Any, entity: np.ndarray, start: GroundTruth,

@@ -8,6 +8,7 @@ way its metrics, figures and file are logged to the job's MLflow run.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,8 @@ from affexp.stages.cache import is_complete, mark_complete
 from affexp.tracking import Tracker
 
 MODEL_FILE = "model.affexp"
+
+log = logging.getLogger(__name__)
 
 
 def object_positions(dataset: Any) -> tuple[np.ndarray, np.ndarray] | None:
@@ -42,6 +45,7 @@ def log_model(model: AffordanceModel, path: Path, tracker: Tracker, *, positions
     """Metrics (``learn/...``), report, class sizes, figures and the model file."""
     if not tracker.enabled:
         return
+    log.info("learn: logging the model, its report and figures to MLflow")
     tracker.log_metrics(model.metrics(), prefix="learn/")
     tracker.log_dict(model.report, "learn/report.json")
     tracker.log_table({"action": [a for a in model.actions for _ in range(model[a].n_classes)],

@@ -128,3 +128,4 @@ def test_fast_svc_declines_other_classifiers():
     X, y = np.random.default_rng(0).random((20, 3)), np.arange(20) % 2
     assert fast_predict(KNeighborsClassifier(1).fit(X, y), X) is None
     assert fast_predict(sklearn.svm.SVC(kernel="linear").fit(X, y), X) is None
+    assert fast_predict(sklearn.svm.SVC().fit(X, y), X[:3]) is None  # libsvm is faster on tiny batches
