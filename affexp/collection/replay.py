@@ -24,6 +24,7 @@ def record_interactions(dataset: Dataset, simulator_cfg: Mapping[str, Any], reco
 
     rr = recorder.rr()
     sim = registry.build("simulator", dict(simulator_cfg))
+    replay = recorder.prefixed("collect")  # its world apart from the executions' world/
     seeds = {s["index"]: s["sim_seed"] for raw, _ in dataset.chunks() for s in raw.settings}
     try:
         n = min(count, len(dataset))
@@ -37,10 +38,11 @@ def record_interactions(dataset: Dataset, simulator_cfg: Mapping[str, Any], reco
             sim.set_recorder(None)
             sim.reset(dataset.scenes[s], seed=int(seeds[s]))
             sim.restore_state(sim.save_state())  # as in collection: every action starts from a restore
-            sim.set_recorder(recorder)
+            sim.set_recorder(replay)
             sim.act(action)
             recorder.set_time("interaction", sequence=i)
             recorder.log_observation(after, prefix="collect/after")
+        recorder.reset_time()  # later stages' data must not carry the last interaction's index
         recorder.flush()
     finally:
         sim.close()

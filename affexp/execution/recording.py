@@ -24,7 +24,7 @@ class ShiftedRecorder(Recorder):
     """A :class:`Recorder` on the same stream whose ``sim_time`` is shifted by ``offset``."""
 
     def __init__(self, base: Recorder, offset: float = 0.0):
-        super().__init__(base.stream, base.path)
+        super().__init__(base.stream, base.path, base.prefix)
         self.offset = offset
         self.latest = 0.0
 
@@ -60,6 +60,7 @@ class ExecutionRecorder:
         """The recorder to give the simulator for scenario ``index``."""
         if self._current is not None:
             self._offset += self._current.latest + self.GAP
+        self.base.reset_time()  # no timeline of an earlier stage (collection's interaction) sticks
         self._current = ShiftedRecorder(self.base, self._offset)
         self._current.set_time("scenario", sequence=index)
         if self.enabled:
