@@ -74,7 +74,8 @@ def _git_commit() -> str:
 def hydra_entry(cfg: DictConfig) -> Any:
     """The task function. Returns the job's metrics, or - when the config names an
     ``objective`` metric (``experiment=tune``) - that metric alone, as sweepers such as
-    Optuna expect; a sweep job that fails returns NaN then (a failed trial)."""
+    Optuna expect; a sweep job that fails then raises, which the sweeper counts as a failed
+    trial."""
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
@@ -92,18 +93,28 @@ def hydra_entry(cfg: DictConfig) -> Any:
 
         parent = find_parent(cfg.tracking, str(hc.sweep.dir)) if multirun else None
         result = run(cfg, hc.runtime.output_dir, overrides, parent_run_id=parent)
+        value = _objective(result, objective) if objective else None
     except AffexpError as exc:
         log.error("affexp: error: %s", exc)
-        if multirun:
-            # The child run is already FAILED; the other jobs go on, and the sweep's parent
-            # run (and the exit status) report the failure when the sweep ends.
-            return math.nan if objective else {"error": str(exc)}
-        sys.exit(2)
+        if not multirun:
+            sys.exit(2)
+        if objective:
+            raise  # a failed trial: the sweeper records it (and stops past its max_failure_rate)
+        # The child run is already FAILED; the other jobs go on, and the sweep's parent run
+        # (and the exit status) report the failure when the sweep ends.
+        return {"error": str(exc)}
     print_summary(result, header=header)
-    if objective:
-        if objective not in result:
-            log.error("affexp: error: objective %r is not among the job's metrics (%s)", objective,
-                      ", ".join(sorted(k for k in result if "/" in k)))
-            return math.nan
-        return float(result[objective])
-    return result
+    return value if objective else result
+
+
+def _objective(result: dict[str, Any], name: str) -> float:
+    """The metric a sweeper optimises, as a float; a missing or undefined one is an error."""
+    from affexp.errors import ConfigError
+
+    if name not in result:
+        known = ", ".join(sorted(k for k in result if k.count("/") >= 2)) or "none: run the plan/execute stages"
+        raise ConfigError(f"objective {name!r} is not a metric this job produces; it has {known}")
+    value = float(result[name])
+    if math.isnan(value):
+        raise AffexpError(f"objective {name!r} is undefined (NaN) for this job: nothing to judge")
+    return value

@@ -75,6 +75,9 @@ def explain_hydra_error(exc: BaseException) -> str:
     if key and type(exc.__cause__ or exc).__name__ in ("ConfigAttributeError", "ConfigKeyError"):
         return f"unknown config key {key!r}; check the spelling (or add a new key with +{key}=...)"
     text = _first_line(str(exc))
+    if "does not support sweep type" in text:  # Hydra's basic sweeper and interval()
+        text += ("; interval() needs a sweeper that samples, e.g. hydra/sweeper=optuna "
+                 "(pip install 'affexp[tune]')")
     cause = exc.__cause__
     if cause is not None and str(cause).strip() and _first_line(str(cause)) not in text:
         text += f" ({_first_line(str(cause))})"
