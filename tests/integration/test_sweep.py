@@ -35,6 +35,10 @@ def test_four_job_sweep_on_two_parallel_workers(tmp_path):
     datasets = [d for d in (tmp_path / "cache" / "collect").iterdir() if d.is_dir()]
     assert len(datasets) == 1
     assert len({c.data.tags.get("overrides") for c in children}) == 4
+    # Parallel jobs print whole blocks, each headed by its job number and overrides.
+    blocks = out.stdout.split("== job ")[1:]
+    assert sorted(b[0] for b in blocks) == ["0", "1", "2", "3"]
+    assert all(b.count("learned affordances") == 1 and "clusterer.n_clusters=" in b.splitlines()[0] for b in blocks)
 
 
 def test_a_failed_job_is_a_failed_child_and_the_others_still_run(tmp_path):

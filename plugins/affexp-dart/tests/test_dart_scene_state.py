@@ -158,8 +158,9 @@ def test_recording_logs_scans_and_poses_on_sim_time(sim):
     sim.act("move-forward")
     sim.observe()
     kinds = set(stream.logged)
-    assert {("scan/points", "Points3D"), ("scan/range", "DepthImage"), ("world/robot", "Boxes3D"),
-            ("world/objects/0", "Ellipsoids3D"), ("world/magnet", "Boxes3D"), ("world/rope", "LineStrips3D")} <= kinds
+    assert {("world/robot/scan", "Points3D"), ("scan/range", "DepthImage"), ("world/robot", "Transform3D"),
+            ("world/robot/body", "Boxes3D"), ("world/objects/0", "Ellipsoids3D"), ("world/magnet", "Boxes3D"),
+            ("world/rope", "LineStrips3D")} <= kinds
     robot_logs = sum(1 for p, _ in stream.logged if p == "world/robot")
     assert robot_logs > 20                       # poses during the action, not only at its ends
     assert stream.times == sorted(stream.times)  # the timeline never runs backwards
