@@ -1,9 +1,10 @@
 """Progress of a stage: a bar on a terminal, plain log lines everywhere else.
 
 On a TTY (stderr) a ``tqdm`` bar; otherwise - a CI log, a sweep job, ``affexp ... 2>log`` -
-a log line on the ``affexp.progress`` logger at most every ``interval`` seconds (and for
-the first and last item), e.g. ``learn: 2/5 action turn-left (1000 instances) 12 s``. Either
-way the stage's end is logged once, so the job's log file holds it.
+a log line on the ``affexp.progress`` logger every ``interval`` seconds at most (nothing for
+work done sooner; every item with ``interval=0``), e.g.
+``learn: 2/5 actions  turn-left: 1000 instances, 20 effect classes  (14 s)``. Either way the
+stage's end is logged once, so the job's log file holds it.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ class Progress:
         self.desc, self.total, self.unit, self.interval = desc, int(total), unit, float(interval)
         self.n = int(initial)
         self.start = time.perf_counter()
-        self._last_log = -float("inf")
+        self._last_log = self.start  # quick work stays quiet: the first line comes after `interval`
         self._bar: Any = None
         if on_terminal() if bar is None else bar:
             from tqdm.auto import tqdm
