@@ -7,6 +7,8 @@ job's output directory, attached to the run). A job that fails ends its run as F
 
 from __future__ import annotations
 
+import logging
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +20,8 @@ from omegaconf import DictConfig, OmegaConf
 from affexp.errors import AffexpError
 from affexp.recording import Recorder
 from affexp.tracking import Tracker, default_tracking_uri
+
+log = logging.getLogger("affexp")
 
 
 def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = None,
@@ -67,25 +71,50 @@ def _git_commit() -> str:
 
 
 @hydra.main(version_base="1.3", config_path="pkg://affexp.conf", config_name="config")
-def hydra_entry(cfg: DictConfig) -> dict[str, Any]:
+def hydra_entry(cfg: DictConfig) -> Any:
+    """The task function. Returns the job's metrics, or - when the config names an
+    ``objective`` metric (``experiment=tune``) - that metric alone, as sweepers such as
+    Optuna expect; a sweep job that fails then raises, which the sweeper counts as a failed
+    trial."""
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
-    hc = HydraConfig.get()
-    multirun = hc.mode == RunMode.MULTIRUN
-    try:
-        from affexp.sweeps import parent_run_id
-
-        parent = parent_run_id() if multirun else None
-        result = run(cfg, hc.runtime.output_dir, list(hc.overrides.task), parent_run_id=parent)
-    except AffexpError as exc:
-        print(f"affexp: error: {exc}", file=sys.stderr)
-        if multirun:
-            # The child run is already FAILED; the other jobs go on, and the sweep's parent
-            # run (and the exit status) report the failure when the sweep ends.
-            return {"error": str(exc)}
-        sys.exit(2)
     from affexp.pipeline import print_summary
 
-    print_summary(result)
-    return result
+    hc = HydraConfig.get()
+    multirun = hc.mode == RunMode.MULTIRUN
+    overrides = list(hc.overrides.task)
+    header = f"job {hc.job.num}: {' '.join(overrides) or '(defaults)'}" if multirun else None
+    if header:
+        log.info(header)
+    objective = cfg.get("objective")
+    try:
+        from affexp.sweeps import find_parent
+
+        parent = find_parent(cfg.tracking, str(hc.sweep.dir)) if multirun else None
+        result = run(cfg, hc.runtime.output_dir, overrides, parent_run_id=parent)
+        value = _objective(result, objective) if objective else None
+    except AffexpError as exc:
+        log.error("affexp: error: %s", exc)
+        if not multirun:
+            sys.exit(2)
+        if objective:
+            raise  # a failed trial: the sweeper records it (and stops past its max_failure_rate)
+        # The child run is already FAILED; the other jobs go on, and the sweep's parent run
+        # (and the exit status) report the failure when the sweep ends.
+        return {"error": str(exc)}
+    print_summary(result, header=header)
+    return value if objective else result
+
+
+def _objective(result: dict[str, Any], name: str) -> float:
+    """The metric a sweeper optimises, as a float; a missing or undefined one is an error."""
+    from affexp.errors import ConfigError
+
+    if name not in result:
+        known = ", ".join(sorted(k for k in result if k.count("/") >= 2)) or "none: run the plan/execute stages"
+        raise ConfigError(f"objective {name!r} is not a metric this job produces; it has {known}")
+    value = float(result[name])
+    if math.isnan(value):
+        raise AffexpError(f"objective {name!r} is undefined (NaN) for this job: nothing to judge")
+    return value

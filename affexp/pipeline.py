@@ -8,7 +8,7 @@ together; each stage is a plain function in :mod:`affexp.stages`.
 
 from __future__ import annotations
 
-import sys
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -16,8 +16,10 @@ from omegaconf import DictConfig, OmegaConf
 
 from affexp.errors import ConfigError
 from affexp.recording import Recorder
-from affexp.stages.cache import stage_dir, stage_lock
+from affexp.stages.cache import is_complete, stage_dir, stage_lock
 from affexp.tracking import Tracker
+
+log = logging.getLogger(__name__)
 
 STAGES = ("collect", "learn", "plan", "execute", "sequences")
 
@@ -132,15 +134,20 @@ def _collect(cfg: DictConfig, tracker: Tracker, recorder: Recorder) -> Any:
     if explicit:
         return Dataset.load(Path(explicit))
     d = stage_dir(cfg.cache_dir, "collect", collect_key(cfg))
+    log.info("collect: %s %s settings in %s", "loading the" if is_complete(d) else "collecting",
+             cfg.collect.settings, d)
     with stage_lock(d):
         return collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, d, tracker=tracker,
-                       recorder=recorder, progress=sys.stderr.isatty())
+                       recorder=recorder, progress=True)
 
 
 def _learn(cfg: DictConfig, dataset: Any, tracker: Tracker) -> Any:
     from affexp.stages.learn import learn
 
     d = stage_dir(cfg.cache_dir, "learn", learn_key(cfg, dataset.hash))
+    log.info("learn: %s (clusterer=%s, classifier=%s) in %s",
+             "loading the model" if is_complete(d) else f"fitting a model to {len(dataset)} instances",
+             cfg.clusterer.name, cfg.classifier.name, d)
     with stage_lock(d):
         return learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, d, tracker=tracker,
                      effect_predictor_cfg=cfg.effect_predictor)
@@ -152,11 +159,13 @@ def _load_model(ref: str, cfg: DictConfig) -> Any:
     return load_model_ref(str(ref), cfg)
 
 
-def print_summary(result: dict[str, Any]) -> None:
-    """What the job did and where to look, printed at the end of a run."""
+def print_summary(result: dict[str, Any], header: str | None = None) -> None:
+    """What the job did and where to look, printed at the end of a run (under ``header``,
+    a sweep job's number and overrides, so parallel jobs' outputs can be told apart)."""
+    from affexp.output import emit
     from affexp.stages.evaluate import format_results_table
 
-    lines = []
+    lines = [f"== {header} =="] if header else []
     if "dataset_hash" in result:
         lines.append(f"dataset  {result['dataset_hash']}  {result['dataset_dir']}")
     if "model_hash" in result:
@@ -172,4 +181,4 @@ def print_summary(result: dict[str, Any]) -> None:
         lines.append(f"rerun recording: rerun {rrd}")
     if result.get("results_file"):
         lines.append(f"results: {result['results_file']}")
-    print("\n".join(lines))
+    emit("\n".join(lines))
