@@ -23,14 +23,17 @@ def _seeded(est: Any, seed: int) -> dict[str, Any]:
             if (k == "random_state" or k.endswith("__random_state")) and v is None}
 
 
-def build_clusterer(cfg: Mapping[str, Any] | str, seed: int, n_samples: int) -> Any:
+def build_clusterer(cfg: Mapping[str, Any] | str, seed: int, n_samples: int, max_clusters: int | None = None) -> Any:
+    """The configured clusterer, seeded, with its cluster count lowered to at most
+    ``n_samples`` and ``max_clusters``."""
     est = registry.build("clusterer", cfg)
     updates = _seeded(est, seed)
     params = est.get_params(deep=False)
+    cap = n_samples if max_clusters is None else max(1, min(n_samples, max_clusters))
     for key in COUNT_KEYS:
         k = params.get(key)
-        if isinstance(k, int) and not isinstance(k, bool) and k > n_samples:
-            updates[key] = n_samples
+        if isinstance(k, int) and not isinstance(k, bool) and k > cap:
+            updates[key] = cap
     if updates:
         est.set_params(**updates)
     return est

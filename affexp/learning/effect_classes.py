@@ -16,7 +16,9 @@ alike). Two optional steps around the configured clusterer address this:
   centre (in the clustering metric), smallest first, so that no class is a handful of
   outliers whose prototype and classifier region mean nothing.
 
-Both off (``null_effect: null``, ``min_class_size: 0``) is the thesis' procedure.
+Both off (``null_effect: null``, ``min_class_size: 0``) is the thesis' procedure. A third
+setting, ``instances_per_class``, caps the clusterer's count at (instances clustered) / it
+(:func:`affexp.learning.fit.fit_action`), so that rare effects get few, learnable classes.
 """
 
 from __future__ import annotations

@@ -86,7 +86,9 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
     scaled = values * weighting.column_scale(layout, rel_effect, settings.group_weights, settings.kind_weights)
 
     def cluster(x: np.ndarray) -> np.ndarray:
-        return np.asarray(build_clusterer(clusterer, _seed(seed, action, 0), len(x)).fit_predict(x))
+        per = settings.instances_per_class
+        est = build_clusterer(clusterer, _seed(seed, action, 0), len(x), None if per is None else len(x) // per)
+        return np.asarray(est.fit_predict(x))
 
     # ids 0..K-1, empty clusters dropped; one "no effect" class if nothing was ever relevant
     labels = effect_classes(values, scaled, rel_effect, layout, cluster=cluster,

@@ -36,6 +36,7 @@ class LearnSettings:
     kind_weights: Mapping[str, float] = field(default_factory=dict)
     null_effect: float | None = None
     min_class_size: int = 0
+    instances_per_class: int | None = None
     prototype: str = "mean"
     relieff: ReliefSettings = field(default_factory=ReliefSettings)
     holdout: float = 0.25
@@ -76,6 +77,7 @@ class LearnSettings:
             kind_weights={str(k): float(w) for k, w in kinds.items()},
             null_effect=None if null is None else float(null),
             min_class_size=int(d.get("min_class_size", 0)),
+            instances_per_class=None if d.get("instances_per_class") is None else int(d["instances_per_class"]),
             prototype=str(d.get("prototype", "mean")),
             relieff=ReliefSettings(**{k: int(v) for k, v in rel.items()}),
             holdout=float(d.get("holdout", 0.25)),
@@ -97,6 +99,8 @@ class LearnSettings:
             raise ConfigError(f"learn.kind_weights must be >= 0, got {dict(self.kind_weights)}")
         if self.null_effect is not None and not 0 <= self.null_effect < 1:
             raise ConfigError(f"learn.null_effect is null or a fraction in [0, 1), got {self.null_effect}")
+        if self.instances_per_class is not None and self.instances_per_class < 1:
+            raise ConfigError(f"learn.instances_per_class is null or an integer >= 1, got {self.instances_per_class}")
         if self.min_class_size < 0:
             raise ConfigError(f"learn.min_class_size must be >= 0, got {self.min_class_size}")
         if self.prototype not in PROTOTYPES:

@@ -3,6 +3,7 @@
 # classes of a handful of outliers (affexp/learning/effect_classes.py).
 learn:
   null_effect: 0.002
-  min_class_size: 5
+  min_class_size: 10
+  instances_per_class: 30
 ablation:
   name: classes

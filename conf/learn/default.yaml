@@ -26,6 +26,11 @@ null_effect: null
 # Not in the thesis: merge effect classes with fewer members into the nearest class
 # (0: keep every class the clusterer makes).
 min_class_size: 0
+# Not in the thesis: ask the clusterer for at most (instances to cluster) / this many
+# classes, so that a rare effect (110 lifts in 1 000 interactions) is split into a few
+# classes the classifier can learn, not into 19 of half a dozen members each (null: the
+# clusterer's own n_clusters, the thesis' k = 20 for every action).
+instances_per_class: null
 
 # 6.2.2: the effect prototype added to an entity to predict the next one: "mean" of the
 # class, or "medoid" (the member closest to the mean). The thesis found the mean too weak

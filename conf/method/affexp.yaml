@@ -16,6 +16,7 @@ learn:
   prototype: mean
   kind_weights: {}
   null_effect: 0.002
-  min_class_size: 5
+  min_class_size: 10
+  instances_per_class: 30
 execute:
   monitor: goal

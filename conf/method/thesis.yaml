@@ -19,5 +19,6 @@ learn:
   kind_weights: {}
   null_effect: null
   min_class_size: 0
+  instances_per_class: null
 execute:
   monitor: next

@@ -186,8 +186,8 @@ def test_thesis_goal_configs_load_and_mean_what_they_say(name):
     ent, eff = start.copy(), zero.copy()
     if name == "advance":
         eff[0, layout.index("encoder.translation")] = 3 * 0.4
-    elif name == "approach":
-        ent[0, layout.indices("scan.mean[20:24,13:17]")] = 0.38     # a box 20 cm ahead (DART: 0.38 m)
+    elif name == "approach":   # DART: a box 20 cm ahead brings the closest cell 0.24 m nearer
+        eff[0, layout.indices("scan.min[22:24,14:16]")] = -0.24
     elif name == "lift":
         eff[0, layout.index("crane.tension")] = 9.8
     else:   # DART: 0.17-0.22 m over a stack of two boxes under the magnet, >= 0.27 m over one box
