@@ -24,7 +24,6 @@ def record_interactions(dataset: Dataset, simulator_cfg: Mapping[str, Any], reco
 
     rr = recorder.rr()
     sim = registry.build("simulator", dict(simulator_cfg))
-    seeds = {s["index"]: s["sim_seed"] for raw, _ in dataset.chunks() for s in raw.settings}
     try:
         n = min(count, len(dataset))
         for i in range(n):
@@ -35,7 +34,7 @@ def record_interactions(dataset: Dataset, simulator_cfg: Mapping[str, Any], reco
             recorder.log("collect/action", rr.TextLog(f"setting {s}: {action}"))
             recorder.log_observation(before, prefix="collect/before")
             sim.set_recorder(None)
-            sim.reset(dataset.scenes[s], seed=int(seeds[s]))
+            sim.reset(dataset.scenes[s], seed=int(dataset.sim_seeds[s]))
             sim.restore_state(sim.save_state())  # as in collection: every action starts from a restore
             sim.set_recorder(recorder)
             sim.act(action)

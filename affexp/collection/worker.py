@@ -2,15 +2,16 @@
 
 A job is a small, picklable description; the worker process builds its own simulator and
 feature extractor from the config nodes through the registry (so plugins are imported in
-the worker, never pickled), writes the chunk files itself and sends back only a summary.
-That keeps inter-process traffic to a few kilobytes per chunk whatever the feature size;
-with Ray on several machines, ``out_dir`` must be on storage they share.
+the worker, never pickled), writes its block of the dataset's zarr store itself
+(:func:`affexp.data.blocks.write_block`) and sends back only a summary. That keeps
+inter-process traffic to a few kilobytes per chunk whatever the feature size; with Ray on
+several machines, ``out_dir`` must be on storage they share (or the driver writes the
+:class:`~affexp.data.blocks.BlockData` the workers return).
 """
 
 from __future__ import annotations
 
 import os
-import shutil
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -21,19 +22,22 @@ import numpy as np
 
 from affexp.collection.interaction import Timings, build_setting, extract, interact
 from affexp.collection.sampler import SamplerConfig
-from affexp.data import chunks
-from affexp.stages.cache import atomic_file
-from affexp.data.hashing import combine
-from affexp.data.records import FEATURE_DTYPE, as_features, effect_of
+from affexp.data import arrays
+from affexp.data.blocks import BlockData, instance_slots, read_block_record, write_block
+from affexp.data.records import FEATURE_DTYPE, as_features, effect_of, ranges_from_codes
+from affexp.types import Observation
 
 
 @dataclass(frozen=True)
 class ChunkJob:
-    """Collect settings ``first .. first+count`` into ``out_dir``."""
+    """Collect settings ``first .. first+count`` (one block of ``block_settings`` of the
+    ``n_settings``) into the store under ``out_dir``."""
 
     out_dir: str
     first: int
     count: int
+    n_settings: int
+    block_settings: int
     seed: int
     simulator: Mapping[str, Any]
     features: Mapping[str, Any]
@@ -45,12 +49,14 @@ class ChunkJob:
 
 @dataclass(frozen=True)
 class ReextractJob:
-    """Re-extract the features of chunk ``first .. first+count`` of ``source`` into ``out_dir``."""
+    """Re-extract the features of block ``first .. first+count`` of ``source`` into ``out_dir``."""
 
     source: str
     out_dir: str
     first: int
     count: int
+    n_settings: int
+    block_settings: int
     features: Mapping[str, Any]
     feat_key: str
 
@@ -82,7 +88,7 @@ def _fitted_extractor(cfg: Mapping[str, Any], first_obs: Any) -> Any:
 
 
 def run_chunk(job: ChunkJob) -> ChunkResult:
-    """Simulate, perceive, extract and store one chunk (atomically: raw, then features)."""
+    """Simulate, perceive, extract and store one block (its record written last)."""
     start, cpu = time.perf_counter(), time.process_time()
     result = ChunkResult(job.first, job.count, pid=os.getpid())
     sampler = SamplerConfig.from_config(job.sampler)
@@ -92,7 +98,8 @@ def run_chunk(job: ChunkJob) -> ChunkResult:
             _physics_only(sim, sampler, job, result)
             result.seconds, result.cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
             return result
-        settings = [interact(sim, sampler, job.seed, i, sim.actions, result.timings)
+        actions = tuple(sim.actions)
+        settings = [interact(sim, sampler, job.seed, i, actions, result.timings)
                     for i in range(job.first, job.first + job.count)]
     finally:
         sim.close()
@@ -101,14 +108,11 @@ def run_chunk(job: ChunkJob) -> ChunkResult:
     result.timings.features += time.perf_counter() - t
     records = extract(extractor, settings, result.timings)
     t = time.perf_counter()
-    out = Path(job.out_dir)
-    raw_id = combine(chunks.write_raw(out, job.first, records, key=job.raw_key))
     layout = extractor.layout_
-    effects = [i.effect for r in records for i in r.instances]
-    chunks.write_feat(out, job.first, job.count, raw_id, layout.to_dict(), layout.fingerprint,
-                      np.stack([r.entity for r in records]),
-                      np.stack(effects) if effects else np.zeros((0, layout.n_features), FEATURE_DTYPE),
-                      [len(r.instances) for r in records], key=job.feat_key)
+    data = BlockData.from_records(job.first, records, actions, layout.fingerprint)
+    write_block(Path(job.out_dir), data, n_settings=job.n_settings, block_settings=job.block_settings,
+                actions=actions, layout=layout.to_dict(), layout_fingerprint=layout.fingerprint,
+                raw_key=job.raw_key, feat_key=job.feat_key)
     result.timings.storage += time.perf_counter() - t
     for r in records:
         result.resamples += r.resamples
@@ -134,43 +138,59 @@ def _physics_only(sim: Any, sampler: SamplerConfig, job: ChunkJob, result: Chunk
         result.timings.physics += time.perf_counter() - t
 
 
+def _stored_observations(source: Path, first: int, count: int) -> tuple[list[Any], list[Any], list[int]]:
+    """The stored before (per setting) and after (per instance) observations of one block."""
+    group = arrays.open_group(source)
+    geometry = group.attrs["geometry"]
+    elevation, azimuth = arrays.read_rays(source)
+    rows = slice(first, first + count)
+    before_r, before_x = group["before_ranges"][rows], group["before_readings"][rows]
+    after_r, after_x = group["after_ranges"][:, rows], group["after_readings"][:, rows]
+    record = read_block_record(source, first)
+
+    def obs(codes: np.ndarray, readings: np.ndarray) -> Observation:
+        return Observation(ranges=ranges_from_codes(codes), elevation=elevation, azimuth=azimuth,
+                           max_range=float(geometry["max_range"]), translation=float(readings[0]),
+                           rotation=float(readings[1]), tension=float(readings[2]),
+                           scanner_origin=tuple(geometry["scanner_origin"]))
+
+    actions = list(group.attrs["actions"])
+    befores = [obs(before_r[s], before_x[s]) for s in range(count)]
+    afters, per_setting = [], []
+    for s, meta in enumerate(record["settings"]):
+        slots = instance_slots(meta, actions)
+        afters += [obs(after_r[k, s], after_x[k, s]) for k in slots]
+        per_setting.append(len(slots))
+    return befores, afters, per_setting
+
+
 def run_reextract(job: ReextractJob) -> ChunkResult:
-    """Compute new features from a chunk's stored raw data; the raw file is hard-linked."""
+    """Compute new features from a block's stored raw data; the raw files are hard-linked."""
     start, cpu = time.perf_counter(), time.process_time()
     result = ChunkResult(job.first, job.count, pid=os.getpid())
-    src = chunks.RawChunk(chunks.raw_path(Path(job.source), job.first, job.count))
-    dst = chunks.raw_path(Path(job.out_dir), job.first, job.count)
+    source = Path(job.source)
+    record = read_block_record(source, job.first)
+    befores, afters, per_setting = _stored_observations(source, job.first, job.count)
     t = time.perf_counter()
-    _link_or_copy(src.path, dst)
-    result.timings.storage += time.perf_counter() - t
-    t = time.perf_counter()
-    extractor = _fitted_extractor(job.features, src.before(0))
-    befores = as_features(extractor.transform([src.before(s) for s in range(src.count)]))
-    afters = as_features(extractor.transform([src.after(k) for k in range(src.n_instances)]))
-    setting_of = np.repeat(np.arange(src.count), np.diff(src.offsets))
-    effects = effect_of(befores[setting_of], afters) if len(afters) else np.zeros((0, befores.shape[1]), FEATURE_DTYPE)
+    extractor = _fitted_extractor(job.features, befores[0])
+    entities = as_features(extractor.transform(befores))
+    after_f = as_features(extractor.transform(afters)) if afters else np.zeros((0, entities.shape[1]), FEATURE_DTYPE)
+    setting_of = np.repeat(np.arange(job.count), per_setting)
+    effects = effect_of(entities[setting_of], after_f) if len(afters) else after_f
     result.timings.features += time.perf_counter() - t
     t = time.perf_counter()
     layout = extractor.layout_
-    chunks.write_feat(Path(job.out_dir), job.first, job.count, src.raw_id, layout.to_dict(), layout.fingerprint,
-                      befores, effects, list(np.diff(src.offsets)), key=job.feat_key)
+    actions = tuple(arrays.open_group(source).attrs["actions"])
+    data = BlockData.features_only(job.first, record["settings"], record["raw_digests"], entities, effects, actions,
+                                   layout.fingerprint)
+    write_block(Path(job.out_dir), data, n_settings=job.n_settings, block_settings=job.block_settings,
+                actions=actions, layout=layout.to_dict(), layout_fingerprint=layout.fingerprint,
+                raw_key=record["raw_key"], feat_key=job.feat_key, raw_from=source)
     result.timings.storage += time.perf_counter() - t
-    for s in src.settings:
-        for inst in s["instances"]:
+    for meta in record["settings"]:
+        for inst in meta["instances"]:
             result.instances[inst["action"]] = result.instances.get(inst["action"], 0) + 1
-        for d in s["dropped"]:
+        for d in meta["dropped"]:
             result.dropped[d["action"]] = result.dropped.get(d["action"], 0) + 1
     result.seconds, result.cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
     return result
-
-
-def _link_or_copy(src: Path, dst: Path) -> None:
-    """Hard-link ``src`` to ``dst`` (same content, no extra space), copying across devices."""
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    if dst.exists():
-        dst.unlink()
-    try:
-        os.link(src, dst)
-    except OSError:
-        with open(src, "rb") as f, atomic_file(dst) as out:
-            shutil.copyfileobj(f, out, length=1 << 22)

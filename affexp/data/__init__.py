@@ -1,4 +1,4 @@
-"""Relation-instance datasets: chunked, atomically written, memory-mapped on reading."""
+"""Relation-instance datasets: one zarr store written block-wise in parallel, read block-wise."""
 
 from affexp.data.dataset import Dataset, write_dataset
 from affexp.data.records import InstanceRecord, SettingRecord, effect_of, stored_observation

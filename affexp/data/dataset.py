@@ -1,14 +1,17 @@
 """A finished set of relation instances (entity, action, effect), read from disk.
 
-``entities`` and ``effects`` are read-only memory maps of ``N x F`` float32 matrices, so
-5 000 instances of 35 k features cost page cache, not process memory; row ``i`` of both,
-``actions[i]``, ``setting[i]`` and ``outcomes[i]`` describe instance ``i``. Instances are
-ordered by setting, then by action. ``raw(i)`` returns the stored sensor data before and
-after instance ``i``, from which features can be re-extracted.
+``entities`` and ``effects`` are ``N x F`` float32 :class:`~affexp.data.matrix.FeatureMatrix`
+views of the zarr store: indexing one reads only the rows and columns asked for, so
+50 000 instances of 35 k features cost what a stage reads, not 7 GB. Row ``i`` of both,
+``actions[i]``, ``setting[i]`` and ``outcomes[i]`` describe instance ``i``; instances are
+ordered by setting, then by action. :meth:`entity_columns` and :meth:`effect_columns` are
+the block reads learning uses. ``raw(i)`` returns the stored sensor data before and after
+instance ``i``, from which features can be re-extracted.
 """
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Sequence
 from functools import cached_property
 from pathlib import Path
@@ -16,49 +19,45 @@ from typing import Any
 
 import numpy as np
 
-from affexp.data import chunks
-from affexp.data.hashing import combine, dataset_hash, feature_digest
-from affexp.data.records import FEATURE_DTYPE, InstanceRecord, SettingRecord
-from affexp.data.store import EFFECTS, ENTITIES, chunk_plan, finalize, read_manifest
+from affexp.data import arrays
+from affexp.data.blocks import BLOCK_DIR, BlockData, check_files, instance_slots, read_block_record, write_block
+from affexp.data.hashing import dataset_hash, feature_digest, raw_digest
+from affexp.data.matrix import FeatureMatrix
+from affexp.data.records import FEATURE_DTYPE, InstanceRecord, SettingRecord, ranges_from_codes
+from affexp.data.store import MANIFEST, chunk_plan, finalize, read_manifest
 from affexp.errors import ConfigError, DataError
 from affexp.features.layout import FeatureLayout
 from affexp.types import Observation, Scene
 
 
-def _load_matrix(path: Path, shape: tuple[int, int]) -> np.ndarray:
-    try:
-        arr = np.load(path, mmap_mode="r")
-    except FileNotFoundError:
-        raise DataError(f"{path} is missing; delete {path.parent} and re-run the collection") from None
-    except ValueError as exc:  # numpy: "mmap length is greater than file size" and friends
-        raise DataError(f"{path} is truncated or corrupt ({exc}); delete {path.parent} and re-run the collection") from None
-    if arr.shape != shape or arr.dtype != FEATURE_DTYPE:
-        raise DataError(f"{path} holds {arr.dtype}{list(arr.shape)}, the manifest says float32{list(shape)}; "
-                        f"delete {path.parent} and re-run the collection")
-    return arr
-
-
 class Dataset:
     """Relation instances stored under ``root`` (see :meth:`load`)."""
 
-    def __init__(self, root: Path, manifest: dict[str, Any], raw: list[chunks.RawChunk],
-                 feat: list[chunks.FeatChunk]):
+    def __init__(self, root: Path, manifest: dict[str, Any], records: list[dict[str, Any]], group: Any):
         self.root = Path(root)
         self.manifest = manifest
-        self._raw = raw
-        self._feat = feat
+        self._records = records
+        self._group = group
         self.layout = FeatureLayout.from_dict(manifest["layout"])
-        self.actions = np.array([i["action"] for r in raw for s in r.settings for i in s["instances"]], dtype=str)
-        self.setting = np.array([s["index"] for r in raw for s in r.settings for _ in s["instances"]], dtype=np.int64)
-        self.outcomes: list[dict[str, Any]] = [i["outcome"] for r in raw for s in r.settings for i in s["instances"]]
+        vocabulary = list(manifest["store"]["actions"])
+        metas = [s for r in records for s in r["settings"]]
+        self.actions = np.array([i["action"] for s in metas for i in s["instances"]], dtype=str)
+        self.setting = np.array([s["index"] for s in metas for _ in s["instances"]], dtype=np.int64)
+        self.slot = np.array([k for s in metas for k in instance_slots(s, vocabulary)], dtype=np.int64)
+        self.outcomes: list[dict[str, Any]] = [i["outcome"] for s in metas for i in s["instances"]]
+        self.sim_seeds = np.array([s["sim_seed"] for s in metas], dtype=np.int64)
         n, f = int(manifest["n_instances"]), int(manifest["n_features"])
-        if len(self.actions) != n:
-            raise DataError(f"{self.root / 'manifest.json'} counts {n} instances but the chunks hold "
+        if len(self.actions) != n or len(metas) != manifest["n_settings"]:
+            raise DataError(f"{self.root / MANIFEST} counts {n} instances but the block records hold "
                             f"{len(self.actions)}; delete {self.root} and re-run the collection")
-        self.entities = _load_matrix(self.root / manifest["files"]["entities"], (n, f))
-        self.effects = _load_matrix(self.root / manifest["files"]["effects"], (n, f))
-        self._starts = np.array([r.first for r in raw])
-        self._inst_starts = np.concatenate([[0], np.cumsum([r.n_instances for r in raw])]).astype(int)
+        block = int(manifest["store"]["block_settings"])
+        cb = int(manifest["store"]["column_block"])
+        for name in arrays.FEATURES:
+            if tuple(group[name].shape[-1:]) != (f,):
+                raise DataError(f"{arrays.store_path(self.root) / name} has {group[name].shape[-1]} features, the "
+                                f"manifest says {f}; delete {self.root} and re-run the collection")
+        self.entities = FeatureMatrix(group["entities"], self.setting, None, "entities", block, cb)
+        self.effects = FeatureMatrix(group["effects"], self.setting, self.slot, "effects", block, cb)
 
     # ------------------------------------------------------------ opening
     @classmethod
@@ -67,10 +66,10 @@ class Dataset:
         :class:`DataError` naming it. Sizes are checked here; :meth:`verify` re-hashes."""
         root = Path(root)
         manifest = read_manifest(root)
-        plan = [(int(c["first"]), int(c["count"])) for c in manifest["chunks"]]
-        raw = [chunks.RawChunk(chunks.raw_path(root, f, c)) for f, c in plan]
-        feat = [chunks.FeatChunk(chunks.feat_path(root, f, c)) for f, c in plan]
-        return cls(root, manifest, raw, feat)
+        records = [read_block_record(root, int(b["first"])) for b in manifest["blocks"]]
+        for r in records:
+            check_files(root, r, deep=False)
+        return cls(root, manifest, records, arrays.open_group(root))
 
     @classmethod
     def from_arrays(cls, root: str | Path, layout: FeatureLayout, entities: np.ndarray, effects: np.ndarray,
@@ -119,7 +118,7 @@ class Dataset:
     @cached_property
     def scenes(self) -> list[Scene]:
         """One scene per setting (indexed by ``setting``)."""
-        return [r.scene(s) for r in self._raw for s in range(r.count)]
+        return [Scene.from_dict(s["scene"]) for r in self._records for s in r["settings"]]
 
     def indices(self, action: str) -> np.ndarray:
         """Rows of the instances of ``action``."""
@@ -127,60 +126,120 @@ class Dataset:
             raise ConfigError(f"no instances of action {action!r}; the dataset has {sorted(self.manifest['counts'])}")
         return np.flatnonzero(self.actions == action)
 
+    def entity_columns(self, rows: Any, cols: Any = None) -> np.ndarray:
+        """Entities of instances ``rows`` (indices or a mask), features ``cols`` (default all):
+        ``len(rows) x len(cols)`` float32, read block-wise (only those cells' chunks)."""
+        return self.entities.block(rows, cols)
+
+    def effect_columns(self, rows: Any, cols: Any = None) -> np.ndarray:
+        """Effects of instances ``rows``, features ``cols``; as :meth:`entity_columns`."""
+        return self.effects.block(rows, cols)
+
     def raw(self, i: int) -> tuple[Observation, Observation]:
         """The stored observations before and after instance ``i``."""
         if not self.manifest.get("has_raw", True):
             raise DataError(f"dataset {self.root} was built from arrays and holds no raw sensor data")
         if not 0 <= i < len(self):
             raise IndexError(f"instance {i} out of range for a dataset of {len(self)}")
-        c = int(np.searchsorted(self._inst_starts, i, side="right")) - 1
-        raw, k = self._raw[c], i - int(self._inst_starts[c])
-        s = int(np.searchsorted(raw.offsets, k, side="right")) - 1
-        return raw.before(s), raw.after(k)
+        s, k = int(self.setting[i]), int(self.slot[i])
+        g = self._group
+        try:
+            before = (g["before_ranges"][s], g["before_readings"][s])
+            after = (g["after_ranges"][k, s], g["after_readings"][k, s])
+        except Exception as exc:
+            raise DataError(f"raw data of instance {i} in {arrays.store_path(self.root)} cannot be read ({exc}); "
+                            f"delete {self.root} and re-run the collection") from None
+        return self._observation(*before), self._observation(*after)
 
-    def chunks(self) -> list[tuple[chunks.RawChunk, chunks.FeatChunk]]:
-        """The open chunk files, in setting order (for re-extraction and verification)."""
-        return list(zip(self._raw, self._feat))
+    @cached_property
+    def _rays(self) -> tuple[np.ndarray, np.ndarray]:
+        return arrays.read_rays(self.root)
+
+    def _observation(self, codes: np.ndarray, readings: np.ndarray) -> Observation:
+        geometry = self._group.attrs["geometry"]
+        t, r, tension = (float(v) for v in readings)
+        elevation, azimuth = self._rays
+        return Observation(ranges=ranges_from_codes(codes), elevation=elevation, azimuth=azimuth,
+                           max_range=float(geometry["max_range"]), translation=t, rotation=r, tension=tension,
+                           scanner_origin=tuple(geometry["scanner_origin"]))
+
+    @property
+    def settings(self) -> list[dict[str, Any]]:
+        """Per setting, its stored metadata (index, sim_seed, scene, resamples, dropped, instances)."""
+        return [s for r in self._records for s in r["settings"]]
+
+    @property
+    def block_records(self) -> list[dict[str, Any]]:
+        """The block records, in setting order (for re-extraction and verification)."""
+        return list(self._records)
 
     # ------------------------------------------------------------ checking
     def verify(self) -> None:
-        """Re-hash every stored array and recompute the content hash; raises
-        :class:`DataError` naming the first file that does not match."""
+        """Re-read every stored array, recompute every digest and the content hash; raises
+        :class:`DataError` naming the first file or block that does not match."""
+        g, vocabulary = self._group, list(self.manifest["store"]["actions"])
+        fp = self.manifest["layout_fingerprint"]
         raw_d, feat_d = [], []
-        for (raw, feat), start in zip(self.chunks(), self._inst_starts):
-            raw.c.verify()
-            feat.c.verify()
-            got = raw.recompute_digests()
-            if got != raw.raw_digests:
-                raise DataError(f"{raw.path} does not match its recorded digests; delete it to re-create it")
-            for s in range(raw.count):
-                a, b = raw.offsets[s], raw.offsets[s + 1]
-                feat_d.append(feature_digest(feat.layout_fingerprint, feat.entities[s], feat.effects[a:b]))
-                rows = slice(start + a, start + b)
-                if not (np.array_equal(self.effects[rows], feat.effects[a:b])
-                        and np.all(self.entities[rows] == feat.entities[s])):
-                    raise DataError(f"{self.root / ENTITIES} or {self.root / EFFECTS} differs from {feat.path.name}; "
-                                    f"delete {self.root / 'COMPLETE'} and re-run the collection")
-            raw_d.extend(got)
-        if dataset_hash(self.layout.fingerprint, raw_d, feat_d) != self.hash:
-            raise DataError(f"{self.root / 'manifest.json'} hash does not match the data; re-run the collection")
+        for r in self._records:
+            check_files(self.root, r, deep=True)
+            first, count = int(r["first"]), int(r["count"])
+            rows = slice(first, first + count)
+            try:
+                ent, eff = g["entities"][rows], g["effects"][:, rows]
+                raw = ({n: g[n][arrays.setting_region(n, first, count)] for n in arrays.RAW}
+                       if self.manifest["has_raw"] else None)
+            except Exception as exc:
+                raise DataError(f"block {first} of {arrays.store_path(self.root)} cannot be read ({exc}); "
+                                f"delete {self.root} and re-run the collection") from None
+            rays = self._rays if raw is not None else ()
+            geometry = g.attrs["geometry"]
+            for s, meta in enumerate(r["settings"]):
+                slots = instance_slots(meta, vocabulary)
+                feat_d.append(feature_digest(fp, ent[s], eff[slots, s]))
+                if raw is not None:
+                    raw_d.append(raw_digest(meta, geometry, rays, raw["before_ranges"][s], raw["before_readings"][s],
+                                            raw["after_ranges"][slots, s], raw["after_readings"][slots, s]))
+                else:
+                    raw_d.append(raw_digest(meta, geometry, (), *(np.zeros(0),) * 4))
+            if raw_d[-count:] != r["raw_digests"] or feat_d[-count:] != r["feat_digests"]:
+                raise DataError(f"block {first} of {arrays.store_path(self.root)} does not match its recorded "
+                                f"digests; delete {self.root} and re-run the collection")
+        if dataset_hash(fp, raw_d, feat_d) != self.hash:
+            raise DataError(f"{self.root / MANIFEST} hash does not match the data; re-run the collection")
 
     def __repr__(self) -> str:
         counts = ", ".join(f"{a}: {n}" for a, n in self.manifest["counts"].items())
         return f"Dataset({self.root}, {len(self)} instances [{counts}], {self.layout.n_features} features)"
 
 
+def _vocabulary(records: Sequence[SettingRecord]) -> list[str]:
+    """The thesis' actions in their usual order, then any others in order of appearance."""
+    from affexp.types import ACTIONS
+
+    seen: list[str] = []
+    for r in records:
+        for i in r.instances:
+            if i.action not in seen:
+                seen.append(i.action)
+    return [a for a in ACTIONS if a in seen] + [a for a in seen if a not in ACTIONS]
+
+
 def write_dataset(root: str | Path, records: Sequence[SettingRecord], layout: FeatureLayout,
                   extra: dict[str, Any] | None = None, chunk_size: int = 64) -> Dataset:
-    """Write setting records as a complete dataset under ``root`` and open it."""
+    """Write setting records as a complete dataset under ``root`` (replacing any dataset
+    there) and open it. Every setting lists its instances in one fixed action order (the
+    thesis' for its actions, else order of appearance), each action at most once."""
     root = Path(root)
+    for old in (root / MANIFEST, root / "COMPLETE"):
+        old.unlink(missing_ok=True)
+    for old in (arrays.store_path(root), root / BLOCK_DIR):
+        shutil.rmtree(old, ignore_errors=True)
+    actions = _vocabulary(records) or ["none"]
     plan = chunk_plan(len(records), chunk_size)
     for first, count in plan:
-        part = records[first:first + count]
-        raw_id = combine(chunks.write_raw(root, first, part, key="records"))
-        effects = [i.effect for r in part for i in r.instances]
-        chunks.write_feat(root, first, count, raw_id, layout.to_dict(), layout.fingerprint, np.stack([r.entity for r in part]),
-                          np.stack(effects) if effects else np.zeros((0, layout.n_features), FEATURE_DTYPE),
-                          [len(r.instances) for r in part], key="records")
+        data = BlockData.from_records(first, records[first:first + count], actions, layout.fingerprint)
+        write_block(root, data, n_settings=len(records), block_settings=chunk_size, actions=actions,
+                    layout=layout.to_dict(), layout_fingerprint=layout.fingerprint, raw_key="records",
+                    feat_key="records")
     finalize(root, plan, extra or {})
     return Dataset.load(root)

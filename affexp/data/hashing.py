@@ -16,9 +16,14 @@ from typing import Any
 
 import numpy as np
 
-from affexp.data.container import _bytes
+#: Version of the on-disk format; part of every collection's cache key. 2: one zarr store
+#: (blosc/zstd) instead of chunk files plus two .npy matrices, ranges in millimetres.
+FORMAT = "affexp-dataset-2"
 
-FORMAT = "affexp-dataset-1"
+
+def _bytes(a: np.ndarray) -> np.ndarray:
+    """The bytes of ``a`` as a flat uint8 view (a copy only if ``a`` is not contiguous)."""
+    return np.ascontiguousarray(a).reshape(-1).view(np.uint8)
 
 
 def _np_default(obj: Any) -> Any:
@@ -49,7 +54,7 @@ def raw_digest(meta: Mapping[str, Any], geometry: Mapping[str, Any], rays: Seque
                before_ranges: np.ndarray, before_readings: np.ndarray, after_ranges: np.ndarray,
                after_readings: np.ndarray) -> str:
     """Digest of one setting's raw data; ``meta`` and ``geometry`` must be JSON-plain,
-    ``rays`` is ``(elevation, azimuth)``."""
+    ``rays`` is ``(elevation, azimuth)``, ranges are the stored millimetre codes."""
     h = hashlib.sha256(b"raw\0")
     h.update(canonical(meta).encode())
     h.update(canonical(geometry).encode())

@@ -3,10 +3,16 @@
 Two definitions live here and nowhere else, because every reader of a dataset relies on
 them being the same as at collection time:
 
-* :func:`stored_observation` - the raw sensor data as stored (range image in float32,
-  encoders and tension in float64). Features are always computed from this form, so
-  re-extracting features from the stored raw data with the same extractor reproduces the
-  stored features bit for bit.
+* :func:`stored_observation` - the raw sensor data as stored: ranges in whole millimetres
+  (read back as float32 metres), encoders and tension in float64. Features are always
+  computed from this form, so re-extracting features from the stored raw data with the
+  same extractor reproduces the stored features bit for bit.
+
+Why millimetres: the thesis' SICK LMS 200 reports integer millimetres in its 8 m mode, and
+the simulated scanner's noise (sigma 2.5 mm) is 2.5 times the step, so rounding adds an
+error of 0.29 mm (rms) to a noise of 2.5 mm. In exchange a range image compresses 4x
+better than float32 (mostly noise in the low mantissa bits): 9 KB instead of 36 KB per
+180 x 180 scan with blosc/zstd, which is what keeps a thesis-size dataset below 300 MB.
 * :func:`effect_of` - ``effect = after - before``, computed on float32 feature vectors in
   float32 arithmetic.
 """
@@ -22,12 +28,33 @@ from affexp.types import Observation, Scene
 
 FEATURE_DTYPE = np.float32
 RANGE_DTYPE = np.float32
+#: Metres per stored range unit (1 mm), and the largest code of each storage dtype.
+RANGE_STEP = 0.001
+_RANGE_SCALE = np.float32(RANGE_STEP)
+
+
+def range_code_dtype(max_range: float) -> np.dtype:
+    """The unsigned integer dtype that holds ranges up to ``max_range`` metres in mm."""
+    return np.dtype(np.uint16) if max_range / RANGE_STEP <= np.iinfo(np.uint16).max else np.dtype(np.uint32)
+
+
+def range_codes(ranges: np.ndarray, dtype: np.dtype | type = np.uint32) -> np.ndarray:
+    """Ranges (metres) as whole millimetres, clipped to ``dtype``'s range."""
+    info = np.iinfo(dtype)
+    mm = np.rint(np.asarray(ranges, dtype=np.float64) / RANGE_STEP)
+    return np.clip(np.nan_to_num(mm, nan=info.max, posinf=info.max, neginf=0), 0, info.max).astype(dtype)
+
+
+def ranges_from_codes(codes: np.ndarray) -> np.ndarray:
+    """Stored millimetre codes back to float32 metres (the one definition both ways use)."""
+    return np.asarray(codes).astype(RANGE_DTYPE) * _RANGE_SCALE
 
 
 def stored_observation(obs: Observation) -> Observation:
-    """``obs`` as it is stored: float32 ranges, float64 angles, plain-float readings."""
+    """``obs`` as it is stored: ranges rounded to mm (float32 metres), float64 angles,
+    plain-float readings. Idempotent: a stored observation stores unchanged."""
     return Observation(
-        ranges=np.ascontiguousarray(obs.ranges, dtype=RANGE_DTYPE),
+        ranges=np.ascontiguousarray(ranges_from_codes(range_codes(obs.ranges))),
         elevation=np.ascontiguousarray(obs.elevation, dtype=np.float64),
         azimuth=np.ascontiguousarray(obs.azimuth, dtype=np.float64),
         max_range=float(obs.max_range),

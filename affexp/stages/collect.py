@@ -1,9 +1,11 @@
 """The interaction phase (thesis 6.1) as a resumable, parallel stage.
 
-``collect`` fills ``out_dir`` with chunks of consecutive settings, each written
-atomically by a worker; chunks already there and intact are kept, damaged ones are
-reported by name and collected again, and the finished dataset is identical (same hash)
-whatever the number of workers or interruptions. A lock file serialises jobs that share
+``collect`` fills the zarr store under ``out_dir`` block by block (consecutive settings,
+each block written by one worker and then marked done by its block record); blocks
+already there and intact are kept, damaged ones are reported by name and collected
+again, and the finished dataset is identical (same hash) whatever the number of workers,
+the backend or interruptions. The block size is fixed when the store is created: a
+resumed run keeps it whatever ``collect.chunk_size`` says. A lock file serialises jobs that share
 ``out_dir`` (a sweep sharing the cache): the second one waits, then loads.
 """
 
@@ -25,9 +27,10 @@ from affexp.collection.config import (
 from affexp.collection.interaction import Timings
 from affexp.collection.replay import record_interactions
 from affexp.collection.worker import ChunkJob, ChunkResult, ReextractJob, run_chunk, run_reextract
-from affexp.data import chunks
+from affexp.data import arrays
+from affexp.data.blocks import block_path, check_block
 from affexp.data.dataset import Dataset
-from affexp.data.store import MANIFEST, chunk_plan, finalize
+from affexp.data.store import MANIFEST, chunk_plan, finalize, remove_partial_files
 from affexp.errors import DataError
 from affexp.recording import Recorder
 from affexp.stages.cache import is_complete, mark_complete
@@ -63,32 +66,33 @@ def _actions_of(simulator_cfg: Mapping[str, Any]) -> tuple[str, ...]:
     return tuple(getattr(registry.load("simulator", name), "actions", ACTIONS))
 
 
-def _remove_temporaries(out_dir: Path) -> None:
-    """Half-written files of a killed run (safe: we hold the directory's lock)."""
-    for p in (out_dir / chunks.CHUNK_DIR).glob(".*.tmp") if (out_dir / chunks.CHUNK_DIR).exists() else ():
-        p.unlink(missing_ok=True)
-    for p in out_dir.glob(".*.tmp"):
-        p.unlink(missing_ok=True)
-
-
 def _pending(out_dir: Path, plan: Sequence[tuple[int, int]], rkey: str,
              fkey: str) -> tuple[list[tuple[int, int]], list[str], int]:
-    """Chunks still to do, the names of damaged chunks found, and instances already done."""
+    """Blocks still to do, the names of damaged blocks found, and instances already done."""
     todo, damaged, done = [], [], 0
     for first, count in plan:
-        rp, fp = chunks.raw_path(out_dir, first, count), chunks.feat_path(out_dir, first, count)
-        if not (rp.exists() and fp.exists()):
-            todo.append((first, count))  # never finished (killed between the two files, or not started)
+        if not block_path(out_dir, first).exists():
+            todo.append((first, count))  # never finished (killed mid-block, or not started)
             continue
         try:
-            raw, _ = chunks.check_chunk(out_dir, first, count, rkey, fkey)
+            record = check_block(out_dir, first, count, rkey, fkey)
         except DataError as exc:
-            log.warning("re-collecting %s: %s", rp.stem, exc)
-            damaged.append(rp.stem)
+            log.warning("re-collecting %s: %s", block_path(out_dir, first).stem, exc)
+            damaged.append(block_path(out_dir, first).stem)
+            block_path(out_dir, first).unlink(missing_ok=True)
             todo.append((first, count))
             continue
-        done += raw.n_instances + sum(len(s["dropped"]) for s in raw.settings)
+        done += sum(len(s["instances"]) + len(s["dropped"]) for s in record["settings"])
     return todo, damaged, done
+
+
+def _plan(out_dir: Path, settings: int, chunk_size: int) -> tuple[list[tuple[int, int]], int]:
+    """The blocks of the store under ``out_dir``: its own block size if it exists."""
+    block = arrays.existing_block_settings(out_dir) or chunk_size
+    if block != chunk_size:
+        log.info("%s was started with blocks of %d settings; resuming with those (collect.chunk_size=%d "
+                 "applies to new stores)", out_dir, block, chunk_size)
+    return chunk_plan(settings, block), block
 
 
 def _run(fn: Any, jobs: Sequence[Any], cfg: CollectConfig, total: int, initial: int, progress: bool,
@@ -142,12 +146,12 @@ def collect(settings: Mapping[str, Any], simulator_cfg: Mapping[str, Any], featu
             _report(tracker, dataset, [], 0.0, {"cached": 1})
             record_interactions(dataset, simulator_cfg, recorder, cfg.record_interactions)
             return dataset
-        _remove_temporaries(out_dir)
+        remove_partial_files(out_dir)
         rkey, fkey = raw_key(parts), feat_key(features_cfg)
-        plan = chunk_plan(cfg.settings, cfg.chunk_size)
+        plan, block = _plan(out_dir, cfg.settings, cfg.chunk_size)
         todo, damaged, done = _pending(out_dir, plan, rkey, fkey)
-        jobs = [ChunkJob(str(out_dir), f, c, parts["seed"], simulator_cfg, features_cfg, cfg.sampler, rkey, fkey)
-                for f, c in todo]
+        jobs = [ChunkJob(str(out_dir), f, c, cfg.settings, block, parts["seed"], simulator_cfg, features_cfg,
+                         cfg.sampler, rkey, fkey) for f, c in todo]
         total = cfg.settings * len(_actions_of(simulator_cfg))
         results, seconds = _run(run_chunk, jobs, cfg, total, done, progress, "collect")
         t = time.perf_counter()
@@ -166,7 +170,7 @@ def reextract_features(source: Dataset | Path, features_cfg: Mapping[str, Any], 
                        workers: int = 1, backend: str = "joblib", tracker: Tracker | None = None,
                        progress: bool = True) -> Dataset:
     """Compute the features of ``features_cfg`` from ``source``'s stored raw data into
-    ``out_dir``, without simulating. Raw chunks are hard-linked, not copied.
+    ``out_dir``, without simulating. Raw blocks are hard-linked, not copied.
 
     With a deterministic extractor the result is identical (same hash) to collecting
     with ``features_cfg`` in the first place, so ``out_dir`` may be the ``stage_dir`` of
@@ -185,11 +189,13 @@ def reextract_features(source: Dataset | Path, features_cfg: Mapping[str, Any], 
                         record_interactions=0, sampler={})
     with _locked(out_dir):
         if not is_complete(out_dir):
-            _remove_temporaries(out_dir)
-            plan = [(int(c["first"]), int(c["count"])) for c in src.manifest["chunks"]]
+            remove_partial_files(out_dir)
+            plan = [(int(b["first"]), int(b["count"])) for b in src.manifest["blocks"]]
+            block = int(src.manifest["store"]["block_settings"])
             fkey = feat_key(features_cfg)
-            todo, _, done = _pending(out_dir, plan, src.chunks()[0][0].key, fkey)
-            jobs = [ReextractJob(str(src.root), str(out_dir), f, c, features_cfg, fkey) for f, c in todo]
+            todo, _, done = _pending(out_dir, plan, src.block_records[0]["raw_key"], fkey)
+            jobs = [ReextractJob(str(src.root), str(out_dir), f, c, src.manifest["n_settings"], block, features_cfg,
+                                 fkey) for f, c in todo]
             results, seconds = _run(run_reextract, jobs, cfg, len(src) + src.manifest["dropped_total"], done,
                                     progress, "re-extract")
             extra = {k: v for k, v in src.manifest.items() if k in ("seed",)}

@@ -19,7 +19,7 @@ import yaml
 from affexp import registry
 from affexp.data import Dataset, effect_of
 from affexp.data.records import as_features
-from affexp.errors import MissingExtraError
+from affexp.errors import DataError, MissingExtraError
 from affexp.recording import Recorder
 from affexp.stages.cache import stage_lock
 from affexp.stages.collect import collect, collect_settings_hash_parts, reextract_features
@@ -121,32 +121,41 @@ def test_ray_backend_without_ray_says_what_to_install(tmp_path: Path, monkeypatc
         run(tmp_path / "d", collect_cfg(backend="ray", workers=2))
 
 
+def files(root: Path) -> dict[Path, int]:
+    return {p: p.stat().st_mtime_ns for p in root.rglob("*") if p.is_file() and not p.name.startswith(".")}
+
+
 def test_a_complete_dataset_is_loaded_not_recollected(reference: Dataset) -> None:
-    before = {p: p.stat().st_mtime_ns for p in (reference.root / "chunks").iterdir()}
+    before = files(reference.root)
     with stage_lock(reference.root):  # as the pipeline calls it
         again = run(reference.root, collect_cfg(settings=8, chunk_size=3))
     assert again.hash == reference.hash
-    assert {p: p.stat().st_mtime_ns for p in (reference.root / "chunks").iterdir()} == before
+    assert files(reference.root) == before
 
 
 def test_a_truncated_chunk_is_reported_and_recollected(reference: Dataset, tmp_path: Path,
                                                        caplog: pytest.LogCaptureFixture) -> None:
     first = run(tmp_path / "d", collect_cfg(settings=8, chunk_size=3))
-    victim = sorted((first.root / "chunks").glob("*.raw"))[1]
+    victim = first.root / "store.zarr" / "after_ranges" / "c" / "0" / "1" / "0" / "0"  # block 1: settings 3-5
     victim.write_bytes(victim.read_bytes()[:1000])
     (first.root / "COMPLETE").unlink()
-    with pytest.raises(Exception, match=victim.name):
+    with pytest.raises(DataError, match="after_ranges/c/0/1/0/0 is truncated"):
         Dataset.load(first.root)
     with caplog.at_level(logging.WARNING, logger="affexp.stages.collect"):
         again = run(first.root, collect_cfg(settings=8, chunk_size=3))
-    assert victim.stem in caplog.text and "truncated" in caplog.text
+    assert "block-0000003" in caplog.text and "truncated" in caplog.text
     assert again.hash == reference.hash
+    again.verify()
 
 
 def test_a_different_chunk_size_resumes_into_the_same_dataset(reference: Dataset, tmp_path: Path) -> None:
     part = run(tmp_path / "d", collect_cfg(settings=8, chunk_size=4))
     (part.root / "COMPLETE").unlink()
-    assert run(part.root, collect_cfg(settings=8, chunk_size=3)).hash == reference.hash
+    (part.root / "blocks" / "block-0000004.json").unlink()  # as if killed before the second block was done
+    kept = files(part.root / "blocks")
+    resumed = run(part.root, collect_cfg(settings=8, chunk_size=3))
+    assert resumed.hash == reference.hash and resumed.manifest["store"]["block_settings"] == 4
+    assert files(part.root / "blocks").items() >= kept.items()  # the finished block was not redone
 
 
 _CHILD = textwrap.dedent("""
@@ -168,14 +177,14 @@ def test_resume_after_an_interruption_gives_the_same_hash(reference: Dataset, tm
     args = yaml.safe_dump({"collect": settings, "simulator": simulator_cfg(), "features": features_cfg(),
                            "out": str(out)})
     child = subprocess.Popen([sys.executable, "-c", _CHILD, args], env={**os.environ, "PYTHONHASHSEED": "0"})
-    chunk_dir = out / "chunks"
-    # interrupt as soon as some (not all) chunks are on disk
-    while child.poll() is None and len(list(chunk_dir.glob("*.feat")) if chunk_dir.exists() else []) < 2:
+    block_dir = out / "blocks"
+    # interrupt as soon as some (not all) blocks are on disk
+    while child.poll() is None and len(list(block_dir.glob("*.json")) if block_dir.exists() else []) < 2:
         time.sleep(0.005)
     assert child.poll() is None, f"the child exited by itself (status {child.returncode}) before the interruption"
     child.send_signal(sig)
     child.wait()
-    assert 0 < len(list(chunk_dir.glob("*.feat"))) < 8
+    assert 0 < len(list(block_dir.glob("*.json"))) < 8
     resumed = run(out, settings)
     assert resumed.hash == reference.hash
     resumed.verify()

@@ -1,4 +1,4 @@
-"""The dataset store: round trip, canonical hash, memory maps, and damage named by file."""
+"""The dataset store: round trip, canonical hash, block-wise reads, and damage named by file."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from affexp.data import Dataset, InstanceRecord, SettingRecord, effect_of, write_dataset
-from affexp.data import container
+from affexp.data import Dataset, InstanceRecord, SettingRecord, effect_of, stored_observation, write_dataset
+from affexp.data.matrix import FeatureMatrix, read_block
 from affexp.errors import ConfigError, DataError
 from affexp.features.layout import Block, FeatureLayout
 from affexp.types import Observation, Scene, SceneObject
@@ -19,9 +19,9 @@ ACTS = ("move-forward", "lift")
 
 
 def observation(rng: np.random.Generator, tension: float = 0.0) -> Observation:
-    return Observation(ranges=rng.random((4, 5)).astype(np.float32), elevation=np.linspace(1, -1, 4),
+    return stored_observation(Observation(ranges=8 * rng.random((4, 5)).astype(np.float32), elevation=np.linspace(1, -1, 4),
                        azimuth=np.linspace(1.5, -1.5, 5), max_range=8.0, translation=float(rng.random()),
-                       rotation=float(rng.random()), tension=tension, scanner_origin=(0.2, 0.0, 0.4))
+                       rotation=float(rng.random()), tension=tension, scanner_origin=(0.2, 0.0, 0.4)))
 
 
 def records(n_settings: int, seed: int = 0, drop_every: int = 0) -> list[SettingRecord]:
@@ -48,8 +48,8 @@ def test_round_trip_keeps_every_instance(tmp_path: Path) -> None:
     flat = [(r, i) for r in recs for i in r.instances]
     assert len(ds) == len(flat) == 14 - 4
     assert ds.layout == LAYOUT
-    assert isinstance(ds.entities, np.memmap) and isinstance(ds.effects, np.memmap)
-    assert ds.entities.dtype == ds.effects.dtype == np.float32
+    assert isinstance(ds.entities, FeatureMatrix) and isinstance(ds.effects, FeatureMatrix)
+    assert ds.entities.dtype == ds.effects.dtype == np.float32 and ds.effects.shape == (len(flat), LAYOUT.n_features)
     for row, (r, inst) in enumerate(flat):
         assert ds.actions[row] == inst.action and ds.setting[row] == r.index
         assert np.array_equal(ds.entities[row], r.entity) and np.array_equal(ds.effects[row], inst.effect)
@@ -86,38 +86,77 @@ def test_hash_is_canonical_whatever_the_chunking(tmp_path: Path) -> None:
     assert write_dataset(tmp_path / "e", changed, LAYOUT).hash != a.hash
 
 
-def test_writing_over_an_old_dataset_leaves_only_the_new_chunks(tmp_path: Path) -> None:
+def test_writing_over_an_old_dataset_leaves_only_the_new_blocks(tmp_path: Path) -> None:
     write_dataset(tmp_path / "d", records(10), LAYOUT, chunk_size=3)
     ds = write_dataset(tmp_path / "d", records(10), LAYOUT, chunk_size=5)
-    assert len(list((tmp_path / "d" / "chunks").iterdir())) == 4
+    assert len(list((tmp_path / "d" / "blocks").iterdir())) == 2
+    assert ds.manifest["store"]["block_settings"] == 5
     ds.verify()
 
 
-def test_a_truncated_chunk_is_named(tmp_path: Path) -> None:
+def test_the_data_is_stored_once(tmp_path: Path) -> None:
+    """Entities once per setting, not per instance; no second copy of any matrix."""
+    ds = write_dataset(tmp_path / "d", records(8), LAYOUT, chunk_size=4)
+    files = [p.relative_to(ds.root).as_posix() for p in ds.root.rglob("*") if p.is_file()]
+    assert not [f for f in files if f.endswith((".npy", ".raw", ".feat"))]
+    assert ds.root.joinpath("store.zarr", "entities", "zarr.json").exists()
+    import zarr
+
+    group = zarr.open_group(str(ds.root / "store.zarr"), mode="r")
+    assert group["entities"].shape == (8, LAYOUT.n_features)
+    assert group["effects"].shape == (len(ACTS), 8, LAYOUT.n_features)
+    stored = sum(p.stat().st_size for p in ds.root.rglob("*") if p.is_file() and p.name != "manifest.json")
+    assert ds.manifest["disk_bytes"] == stored  # what the manifest says it took, itself excepted
+
+
+def test_block_reads_equal_numpy_indexing(tmp_path: Path) -> None:
+    recs = records(11, drop_every=3)
+    ds = write_dataset(tmp_path / "d", recs, LAYOUT, chunk_size=4)
+    ent = np.stack([r.entity for r in recs for _ in r.instances])
+    eff = np.stack([i.effect for r in recs for i in r.instances])
+    assert np.array_equal(np.asarray(ds.entities), ent) and np.array_equal(np.asarray(ds.effects), eff)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        rows = rng.integers(0, len(ds), rng.integers(1, 12))  # unsorted, with repeats
+        cols = rng.integers(0, LAYOUT.n_features, rng.integers(1, 6))
+        for matrix, dense in ((ds.entities, ent), (ds.effects, eff)):
+            want = dense[np.ix_(rows, cols)]
+            assert np.array_equal(read_block(matrix, rows, cols), want)
+            assert np.array_equal(matrix[np.ix_(rows, cols)], want)
+            assert np.array_equal(matrix[rows][:, cols], want)
+            assert np.array_equal(read_block(dense, rows, cols), want)
+    mask = ds.actions == "lift"
+    assert np.array_equal(ds.effect_columns(mask, [0, 6]), eff[mask][:, [0, 6]])
+    assert np.array_equal(ds.entity_columns(ds.indices("lift")), ent[mask])
+    assert np.array_equal(ds.effects[3, 2:5], eff[3, 2:5]) and ds.effects[4, 1] == eff[4, 1]
+
+
+def test_a_truncated_shard_is_named(tmp_path: Path) -> None:
     ds = write_dataset(tmp_path / "d", records(6), LAYOUT, chunk_size=3)
-    chunk = sorted((ds.root / "chunks").glob("*.raw"))[1]
-    data = chunk.read_bytes()
-    chunk.write_bytes(data[: len(data) - 10])
-    with pytest.raises(DataError, match=f"{chunk.name} is truncated"):
+    shard = ds.root / "store.zarr" / "after_ranges" / "c" / "0" / "1" / "0" / "0"
+    data = shard.read_bytes()
+    shard.write_bytes(data[: len(data) - 10])
+    with pytest.raises(DataError, match="after_ranges/c/0/1/0/0 is truncated"):
         Dataset.load(ds.root)
 
 
-def test_a_flipped_byte_is_caught_by_verify(tmp_path: Path) -> None:
+def test_a_flipped_byte_is_caught_on_read_and_by_verify(tmp_path: Path) -> None:
     ds = write_dataset(tmp_path / "d", records(6), LAYOUT, chunk_size=3)
-    chunk = sorted((ds.root / "chunks").glob("*.feat"))[0]
-    data = bytearray(chunk.read_bytes())
-    data[container.Container(chunk).data_offset("effects") + 5] ^= 0xFF
-    chunk.write_bytes(bytes(data))
-    with pytest.raises(DataError, match=f"{chunk.name} is corrupt"):
-        Dataset.load(ds.root).verify()
+    shard = ds.root / "store.zarr" / "effects" / "c" / "0" / "0" / "0"
+    data = bytearray(shard.read_bytes())
+    data[len(data) // 3] ^= 0xFF
+    shard.write_bytes(bytes(data))
+    damaged = Dataset.load(ds.root)  # same size: only the checksums can tell
+    with pytest.raises(DataError, match="effects/c/0/0/0 is corrupt"):
+        damaged.verify()
+    with pytest.raises(DataError, match="effects in .* cannot be read"):
+        np.asarray(damaged.effects)
 
 
-@pytest.mark.parametrize("name", ["entities.npy", "effects.npy"])
-def test_a_truncated_matrix_is_named(tmp_path: Path, name: str) -> None:
-    ds = write_dataset(tmp_path / "d", records(6), LAYOUT)
-    path = ds.root / name
-    path.write_bytes(path.read_bytes()[:-100])
-    with pytest.raises(DataError, match=name):
+def test_a_missing_block_record_is_named(tmp_path: Path) -> None:
+    ds = write_dataset(tmp_path / "d", records(6), LAYOUT, chunk_size=3)
+    (ds.root / "blocks" / "block-0000003.json").unlink()
+    with pytest.raises(DataError, match="block-0000003.json is missing"):
         Dataset.load(ds.root)
 
 
@@ -147,15 +186,9 @@ def test_from_arrays_builds_a_dataset_for_later_stages(tmp_path: Path) -> None:
         Dataset.from_arrays(tmp_path / "f", LAYOUT, rng.random((n, LAYOUT.n_features)), effects, actions, setting=setting)
 
 
-def test_container_is_atomic_and_memory_mapped(tmp_path: Path) -> None:
-    path = tmp_path / "x.bin"
-    a = np.arange(12, dtype=np.float32).reshape(3, 4)
-    container.write(path, {"a": a, "empty": np.zeros((0, 4))}, {"note": "hi"})
-    c = container.verify(path)
-    assert isinstance(c["a"], np.memmap) and np.array_equal(c["a"], a) and c["empty"].shape == (0, 4)
-    assert c.meta == {"note": "hi"}
-    with pytest.raises(RuntimeError):
-        with container.atomic_file(tmp_path / "y.bin") as f:
-            f.write(b"partial")
-            raise RuntimeError("killed")
-    assert list(tmp_path.iterdir()) == [path]  # no half-written file, no temporary left
+def test_settings_must_keep_one_action_order(tmp_path: Path) -> None:
+    recs = records(3)
+    recs[1] = SettingRecord(index=1, sim_seed=0, scene=Scene(), resamples=0, before=recs[1].before,
+                            entity=recs[1].entity, instances=tuple(reversed(recs[1].instances)))
+    with pytest.raises(ConfigError, match="each action at most once, in the order"):
+        write_dataset(tmp_path / "d", recs, LAYOUT)
