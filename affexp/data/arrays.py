@@ -19,8 +19,9 @@ Every array's setting axis is cut into *blocks* of ``block_settings`` consecutiv
 settings, the unit of writing and resuming: block ``b`` of every array is one file
 (a zarr shard), written by one worker, so workers write in parallel without sharing a
 file. Inside a shard, features are chunked by ``COLUMN_BLOCK`` columns, so a read of some
-columns decompresses only the column blocks that hold them; scans are chunked one image
-each. Chunks are blosc/zstd compressed (byte shuffle for float32 features, 89-95 % exact
+columns decompresses only the column blocks that hold them; scans are chunked per action
+and block (25 images, 1.6 MB before compression: fewer, larger chunks write faster and
+reading one image back for a replay still takes milliseconds). Chunks are blosc/zstd compressed (byte shuffle for float32 features, 89-95 % exact
 zeros; bit shuffle for mm ranges) and carry a CRC-32C that zarr checks on every read.
 """
 
@@ -86,8 +87,8 @@ class StoreSpec:
                "effects": ((a, s, f), (a, b, fs), (1, b, cb), "float32", "features")}
         if self.has_raw:
             h, w = self.scan_shape
-            out.update({"before_ranges": ((s, h, w), (b, h, w), (1, h, w), self.range_dtype, "ranges"),
-                        "after_ranges": ((a, s, h, w), (a, b, h, w), (1, 1, h, w), self.range_dtype, "ranges"),
+            out.update({"before_ranges": ((s, h, w), (b, h, w), (b, h, w), self.range_dtype, "ranges"),
+                        "after_ranges": ((a, s, h, w), (a, b, h, w), (1, b, h, w), self.range_dtype, "ranges"),
                         "before_readings": ((s, 3), (b, 3), (b, 3), "float64", "features"),
                         "after_readings": ((a, s, 3), (a, b, 3), (a, b, 3), "float64", "features")})
         return out

@@ -10,7 +10,11 @@ Per action, on the rows whose action it is:
 4. the configured classifier from relevant entity features to effect id, with a held-out
    accuracy estimate (:mod:`.evaluation`), refitted on all the action's instances.
 
-Only the needed cells of the (memmapped) entity and effect matrices are read.
+The entity and effect matrices are read through :func:`affexp.data.matrix.read_block`
+(a dataset's block-wise zarr views, or plain arrays): only one action's rows and only the
+columns a step needs, so memory grows with one action's relevant block, never with the
+whole ``N x F`` matrix. The clustering input is the largest: ``n_a x |relevant effect|``
+float64 (640 MB for 10 000 instances of one action with 8 000 relevant features).
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from affexp.data.matrix import read_block
 from affexp.errors import DataError
 from affexp.features.layout import FeatureLayout
 from affexp.learning import relevance, weighting
@@ -74,10 +79,10 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
     rel_effect = relevance.relevant_features(counts, n, settings.instance_fraction)
     lap("relevant_effect")
 
-    values = np.asarray(effects[np.ix_(rows, rel_effect)], dtype=np.float64)
+    values = read_block(effects, rows, rel_effect)  # float32, as stored
     if not np.isfinite(values).all():
         raise DataError(f"effects of {action} contain NaN or infinite values; re-run collect (a physics blow-up?)")
-    scaled = values * weighting.column_scale(layout, rel_effect, settings.group_weights)
+    scaled = np.multiply(values, weighting.column_scale(layout, rel_effect, settings.group_weights), dtype=np.float64)
     if rel_effect.size:
         est = build_clusterer(clusterer, _seed(seed, action, 0), n)
         raw = np.asarray(est.fit_predict(scaled))
@@ -96,7 +101,7 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
     if k >= 2:
         rng = np.random.default_rng(_seed(seed, action, 1))
         sub = subsample_per_class(labels, settings.relieff.samples_per_class, rng)
-        sample = np.asarray(entities[rows[sub]])
+        sample = read_block(entities, rows[sub])
         if not np.isfinite(sample).all():
             raise DataError(f"entities of {action} contain NaN or infinite values; re-run collect")
         weights = relieff_weights(sample, labels[sub], settings.relieff.n_neighbors)
@@ -104,7 +109,7 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
         rel_entity = np.sort(top).astype(np.int64)
     lap("relieff")
 
-    x = np.asarray(entities[np.ix_(rows, rel_entity)], dtype=np.float64)
+    x = read_block(entities, rows, rel_entity).astype(np.float64)
     clf_seed = _seed(seed, action, 3)
 
     def make() -> Any:
@@ -142,8 +147,9 @@ def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.
                          clusterer: Mapping[str, Any], classifier: Mapping[str, Any],
                          settings: Mapping[str, Any] | LearnSettings | None, seed: int,
                          tracker: Any = None) -> AffordanceModel:
-    """Learn every action's affordances. ``entities``/``effects`` are ``N x F`` (float32
-    memmaps are fine: only the needed cells are read), ``actions`` the ``N`` action names.
+    """Learn every action's affordances. ``entities``/``effects`` are ``N x F`` (a dataset's
+    block-wise views, memmaps or arrays: only the needed cells are read, see
+    :func:`~affexp.data.matrix.read_block`), ``actions`` the ``N`` action names.
 
     ``model.timings`` holds the seconds spent in each step (summed over actions); it is
     not part of the saved model (so that the model hash only depends on data and seed).

@@ -22,11 +22,22 @@ from affexp.errors import ConfigError
 INITS: tuple[str, ...] = ("samples",)
 
 
-def squared_distances(X: np.ndarray, centers: np.ndarray) -> np.ndarray:
-    """``||x_i - c_k||^2`` for every sample and centre, clipped at 0 against round-off."""
-    d = (X * X).sum(axis=1)[:, None] - 2.0 * (X @ centers.T) + (centers * centers).sum(axis=1)[None, :]
+def squared_distances(X: np.ndarray, centers: np.ndarray, x_norms: np.ndarray | None = None) -> np.ndarray:
+    """``||x_i - c_k||^2`` for every sample and centre, clipped at 0 against round-off.
+    ``x_norms`` (``||x_i||^2``) may be passed in when known; no ``n x d`` temporary is made."""
+    if x_norms is None:
+        x_norms = np.einsum("ij,ij->i", X, X)
+    d = x_norms[:, None] - 2.0 * (X @ centers.T) + np.einsum("ij,ij->i", centers, centers)[None, :]
     np.maximum(d, 0.0, out=d)
     return d
+
+
+def _mean_variance(X: np.ndarray) -> float:
+    """``mean(var(X, axis=0))``, a column block at a time (np.var would copy all of X)."""
+    if not X.size:
+        return 0.0
+    step = max(1, (1 << 20) // max(X.shape[0], 1))
+    return float(np.concatenate([np.var(X[:, c:c + step], axis=0) for c in range(0, X.shape[1], step)]).mean())
 
 
 class KMeans(ClusterMixin, BaseEstimator):
@@ -58,11 +69,12 @@ class KMeans(ClusterMixin, BaseEstimator):
         rng = check_random_state(self.random_state)
         k = min(int(self.n_clusters), n)
         centers = X[np.sort(rng.choice(n, size=k, replace=False))].copy()
-        threshold = float(self.tol) * float(np.mean(np.var(X, axis=0))) if X.shape[1] else 0.0
+        threshold = float(self.tol) * _mean_variance(X) if X.shape[1] else 0.0
+        norms = np.einsum("ij,ij->i", X, X)
         labels = np.full(n, -1, dtype=np.int64)
         n_iter = 0
         for n_iter in range(1, int(self.max_iter) + 1):
-            new_labels = squared_distances(X, centers).argmin(axis=1)
+            new_labels = squared_distances(X, centers, norms).argmin(axis=1)
             changed = not np.array_equal(new_labels, labels)
             labels = new_labels
             if not changed:
@@ -73,12 +85,12 @@ class KMeans(ClusterMixin, BaseEstimator):
             if shift <= threshold:
                 break
         # Final assignment step, so that labels_ always belong to cluster_centers_.
-        labels = squared_distances(X, centers).argmin(axis=1)
+        labels = squared_distances(X, centers, norms).argmin(axis=1)
         used, labels = np.unique(labels, return_inverse=True)
         self.cluster_centers_ = centers[used]
         self.labels_ = labels.astype(np.int64)
         self.n_clusters_ = int(len(used))
-        self.inertia_ = float(squared_distances(X, self.cluster_centers_)[np.arange(n), self.labels_].sum())
+        self.inertia_ = float(squared_distances(X, self.cluster_centers_, norms)[np.arange(n), self.labels_].sum())
         self.n_iter_ = n_iter
         self.n_features_in_ = X.shape[1]
         return self

@@ -3,7 +3,7 @@
 A feature *changed* in one instance when ``|effect| > change_threshold * max_change``
 (its layout's maximum possible change), and it is *relevant* to an action when it changed
 in at least ``instance_fraction`` of that action's instances. Counting is done in row
-chunks so a float32 memmap of thousands of 35 k-feature effects is never copied whole.
+chunks so thousands of 35 k-feature effects are never in memory at once.
 """
 
 from __future__ import annotations
@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from affexp.data.matrix import read_block
 
 #: Rows read per chunk; 512 x 35 k float32 is ~70 MB.
 _ROWS_PER_CHUNK = 512
@@ -23,7 +25,7 @@ def change_counts(effects: np.ndarray, rows: np.ndarray, max_change: np.ndarray,
     counts = np.zeros(effects.shape[1], dtype=np.int64)
     rows = np.asarray(rows)
     for start in range(0, len(rows), _ROWS_PER_CHUNK):
-        chunk = np.asarray(effects[rows[start:start + _ROWS_PER_CHUNK]])
+        chunk = read_block(effects, rows[start:start + _ROWS_PER_CHUNK])
         counts += (np.abs(chunk) > limit).sum(axis=0)
     return counts
 

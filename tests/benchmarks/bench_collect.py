@@ -83,8 +83,8 @@ def timed_collect(out: Path, collect_cfg: dict, sim: dict, features: dict, setti
 def physics_floor(out: Path, collect_cfg: dict, sim: dict, features: dict, settings: int, workers: int,
                   chunk_size: int) -> tuple[float, int, float]:
     parts = collect_settings_hash_parts({**collect_cfg, "settings": settings}, sim, features, 0)
-    jobs = [ChunkJob(str(out), f, c, 0, sim, features, collect_cfg["sampler"], raw_key(parts), feat_key(features),
-                     physics_only=True) for f, c in chunk_plan(settings, chunk_size)]
+    jobs = [ChunkJob(str(out), f, c, settings, chunk_size, 0, sim, features, collect_cfg["sampler"], raw_key(parts),
+                     feat_key(features), physics_only=True) for f, c in chunk_plan(settings, chunk_size)]
     t = time.perf_counter()
     results = list(run_jobs(run_chunk, jobs, backend="joblib", workers=workers))
     n = sum(sum(r.instances.values()) for r in results)
@@ -156,7 +156,7 @@ def main() -> None:
             print(f"  wall {big['wall']:.1f} s = {big['wall'] / 60:.2f} min  ({big['rate']:.1f} instances/s), "
                   f"dataset {big['disk_mb']:.0f} MB on disk")
             print(f"  worker time: {breakdown(big)}")
-            print(f"  in the main process: chunks -> one matrix each + manifest {big['finalize_seconds']:.1f} s")
+            print(f"  in the main process: manifest from the block records {big['finalize_seconds']:.1f} s")
             print(f"  physics-only floor: {floor_t:.1f} s ({floor_n / floor_t:.1f} instances/s); "
                   f"collection / floor = {big['wall'] / floor_t:.2f}x")
             cpu = big["worker_cpu_seconds"]
@@ -168,7 +168,7 @@ def main() -> None:
             ds = Dataset.load(tmp / "thesis")
             t = time.perf_counter()
             means = {a: np.asarray(ds.effects[ds.indices(a)]).mean(axis=0) for a in ds.manifest["counts"]}
-            print(f"  reading it back: {ds.effects.shape} effects memory-mapped, per-action means in "
+            print(f"  reading it back: {ds.effects.shape} effects read block-wise, per-action means in "
                   f"{time.perf_counter() - t:.1f} s; main process now: {memory()} "
                   f"(one matrix is {ds.effects.nbytes / 1e6:.0f} MB; {len(means)} actions)")
             lifted = sum(1 for i in ds.indices("lift")
