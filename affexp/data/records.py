@@ -39,10 +39,17 @@ def range_code_dtype(max_range: float) -> np.dtype:
 
 
 def range_codes(ranges: np.ndarray, dtype: np.dtype | type = np.uint32) -> np.ndarray:
-    """Ranges (metres) as whole millimetres, clipped to ``dtype``'s range."""
+    """Ranges (metres) as whole millimetres, clipped to ``dtype``'s range (no return = max)."""
+    dtype = np.dtype(dtype)
     info = np.iinfo(dtype)
-    mm = np.rint(np.asarray(ranges, dtype=np.float64) / RANGE_STEP)
-    return np.clip(np.nan_to_num(mm, nan=info.max, posinf=info.max, neginf=0), 0, info.max).astype(dtype)
+    r = np.asarray(ranges)
+    # float32 arithmetic is exact enough below 2^16 mm (error < 0.01 mm before rounding)
+    # and twice as fast; longer ranges need float64.
+    work = np.float32 if dtype.itemsize <= 2 and r.dtype == np.float32 else np.float64
+    mm = np.rint(np.multiply(r, work(1.0 / RANGE_STEP), dtype=work))
+    if not np.isfinite(mm).all():
+        mm = np.nan_to_num(mm, nan=info.max, posinf=info.max, neginf=0)
+    return np.clip(mm, 0, info.max).astype(dtype)
 
 
 def ranges_from_codes(codes: np.ndarray) -> np.ndarray:
@@ -54,7 +61,7 @@ def stored_observation(obs: Observation) -> Observation:
     """``obs`` as it is stored: ranges rounded to mm (float32 metres), float64 angles,
     plain-float readings. Idempotent: a stored observation stores unchanged."""
     return Observation(
-        ranges=np.ascontiguousarray(ranges_from_codes(range_codes(obs.ranges))),
+        ranges=np.ascontiguousarray(ranges_from_codes(range_codes(obs.ranges, range_code_dtype(obs.max_range)))),
         elevation=np.ascontiguousarray(obs.elevation, dtype=np.float64),
         azimuth=np.ascontiguousarray(obs.azimuth, dtype=np.float64),
         max_range=float(obs.max_range),

@@ -34,25 +34,45 @@ import numpy as np
 _EDGE_EPS = 1e-9
 
 
-def _offsets(n: int, step: int) -> tuple[np.ndarray, np.ndarray]:
-    """Indices ``step`` before and after each position of an axis of length ``n``, clamped."""
-    i = np.arange(n)
-    return np.maximum(i - step, 0), np.minimum(i + step, n - 1)
+def _shifted(a: np.ndarray, axis: int, step: int, ahead: bool) -> np.ndarray:
+    """``a`` at position ``i + step`` (``ahead``) or ``i - step`` along ``axis``, clamped to
+    the border: the same values as ``np.take`` with clamped indices, made from slices
+    (one copy, no index arrays)."""
+    n = a.shape[axis]
+    if step >= n:
+        edge = np.take(a, [n - 1 if ahead else 0], axis=axis)
+        return np.broadcast_to(edge, a.shape).copy()
+
+    def sl(start: int | None, stop: int | None) -> tuple[slice, ...]:
+        idx = [slice(None)] * a.ndim
+        idx[axis] = slice(start, stop)
+        return tuple(idx)
+
+    out = np.empty_like(a)
+    if ahead:  # out[i] = a[min(i + step, n - 1)]
+        out[sl(None, n - step)] = a[sl(step, None)]
+        out[sl(n - step, None)] = a[sl(n - 1, n)]
+    else:  # out[i] = a[max(i - step, 0)]
+        out[sl(step, None)] = a[sl(None, n - step)]
+        out[sl(None, step)] = a[sl(0, 1)]
+    return out
 
 
 def _central_diff(a: np.ndarray, axis: int, step: int) -> np.ndarray:
     """``a[i+step] - a[i-step]`` along ``axis``, clamped to the border (one-sided there)."""
-    before, after = _offsets(a.shape[axis], step)
-    return np.take(a, after, axis=axis) - np.take(a, before, axis=axis)
+    out = _shifted(a, axis, step, True)
+    out -= _shifted(a, axis, step, False)
+    return out
 
 
 def _neighbour_ok(ranges: np.ndarray, valid: np.ndarray, axis: int, step: int, depth_jump: float) -> np.ndarray:
     """Both neighbours along ``axis`` return and neither jumps in range from the pixel."""
     ok = np.ones_like(valid)
-    for idx in _offsets(ranges.shape[axis], step):
-        nb_r = np.take(ranges, idx, axis=axis)
-        ok &= np.take(valid, idx, axis=axis)
-        ok &= np.abs(nb_r - ranges) <= depth_jump * step * np.minimum(nb_r, ranges)
+    limit = depth_jump * step
+    for ahead in (False, True):
+        nb_r = _shifted(ranges, axis, step, ahead)
+        ok &= _shifted(valid, axis, step, ahead)
+        ok &= np.abs(nb_r - ranges) <= limit * np.minimum(nb_r, ranges)
     return ok
 
 
@@ -74,16 +94,29 @@ def surface_normals(ranges: np.ndarray, elevation: np.ndarray, azimuth: np.ndarr
     points = [ranges * d for d in ray]
     dr = [_central_diff(p, 1, step) for p in points]
     dc = [_central_diff(p, 2, step) for p in points]
-    n = [dc[1] * dr[2] - dc[2] * dr[1], dc[2] * dr[0] - dc[0] * dr[2], dc[0] * dr[1] - dc[1] * dr[0]]
+    # cross product dc x dr; written with in-place operations (the same arithmetic as
+    # ``dc[1] * dr[2] - dc[2] * dr[1]`` and so on, without the temporaries)
+    n = []
+    for i, j in ((1, 2), (2, 0), (0, 1)):
+        c = dc[i] * dr[j]
+        c -= dc[j] * dr[i]
+        n.append(c)
 
     ok = valid & _neighbour_ok(ranges, valid, 1, step, depth_jump)
     ok &= _neighbour_ok(ranges, valid, 2, step, depth_jump)
-    norm = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+    norm = n[0] * n[0]
+    norm += n[1] * n[1]
+    norm += n[2] * n[2]
+    np.sqrt(norm, out=norm)
     ok &= norm > 0
     # Face the scanner: the ray runs from the scanner to the point, so n . ray < 0.
-    facing = n[0] * ray[0] + n[1] * ray[1] + n[2] * ray[2]
+    facing = n[0] * ray[0]
+    facing += n[1] * ray[1]
+    facing += n[2] * ray[2]
     scale = np.where(ok, np.where(facing > 0, -1.0, 1.0) / np.where(ok, norm, 1.0), 0.0)
-    return (n[0] * scale, n[1] * scale, n[2] * scale), ok
+    for c in n:
+        c *= scale
+    return (n[0], n[1], n[2]), ok
 
 
 def normal_angles(normals: Normals) -> tuple[np.ndarray, np.ndarray]:
