@@ -94,8 +94,10 @@ def _slab(o: np.ndarray, d: np.ndarray, h: np.ndarray) -> np.ndarray:
     inv = 1.0 / np.where(d == 0.0, _PARALLEL, d)
     t1 = (-h - o) * inv
     t2 = (h - o) * inv
-    t_near = np.minimum(t1, t2).max(axis=1)
-    t_far = np.maximum(t1, t2).min(axis=1)
+    lo, hi = np.minimum(t1, t2), np.maximum(t1, t2)
+    # column by column: a length-3 reduction along axis 1 is several times slower in numpy
+    t_near = np.maximum(np.maximum(lo[:, 0], lo[:, 1]), lo[:, 2])
+    t_far = np.minimum(np.minimum(hi[:, 0], hi[:, 1]), hi[:, 2])
     return _first_positive(t_near, t_far, t_near <= t_far)
 
 

@@ -9,9 +9,11 @@
 # scenes) ~3 minutes. With 300 settings the model was clearly worse (lift and approach
 # plans failed), so the smaller size is left to `collect.settings=300` or debug=tiny.
 settings: 1000
-# Settings per chunk file: the unit of parallel work and of resuming (a kill loses at most
-# one chunk per worker). 25 settings are ~40 MB at 180 x 180 rays and 35 k features, and
-# give 40 chunks here (enough to keep 2 workers busy to the end).
+# Settings per block: the unit of parallel work and of resuming (a kill loses at most one
+# block per worker), one zarr shard per array. 25 settings are ~40 MB before compression
+# (~2.5 MB after) at 180 x 180 rays and 35 k features, and give 40 blocks here (enough
+# to keep 2 workers busy to the end). Fixed when a dataset's store is created: resuming
+# keeps the store's block size.
 chunk_size: 25
 # Worker processes (one simulator and extractor each). The dataset does not depend on it.
 workers: 2

@@ -5,5 +5,6 @@ defaults:
   - _self_
 
 settings: 1000
-# 40 chunks of 25: ~1 GB of raw data and features in total at 180 x 180 rays.
+# 40 blocks of 25 settings: ~100 MB on disk at 180 x 180 rays (zarr, blosc/zstd: raw scans
+# in mm, entities and effects), measured 96 MB with DART.
 chunk_size: 25

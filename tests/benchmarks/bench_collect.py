@@ -159,6 +159,12 @@ def main() -> None:
             print(f"  in the main process: manifest from the block records {big['finalize_seconds']:.1f} s")
             print(f"  physics-only floor: {floor_t:.1f} s ({floor_n / floor_t:.1f} instances/s); "
                   f"collection / floor = {big['wall'] / floor_t:.2f}x")
+            per = {k: 1e3 * big.get(f"worker_seconds/{k}", 0.0) / big["n"] for k in ("physics", "scan", "features",
+                                                                                     "storage")}
+            print("  what remains above physics, worker ms per instance: "
+                  + ", ".join(f"{k} {per[k]:.1f}" for k in ("scan", "features", "storage"))
+                  + f" (physics {per['physics']:.1f}); CPU ratio collection / physics only "
+                  f"{big['worker_cpu_seconds'] / big['n'] / (floor_cpu / floor_n):.2f}x")
             cpu = big["worker_cpu_seconds"]
             print(f"  CPU: collection {cpu:.0f} s ({1e3 * cpu / big['n']:.1f} ms/instance), physics only "
                   f"{floor_cpu:.0f} s ({1e3 * floor_cpu / floor_n:.1f} ms/instance); on 2 otherwise idle cores "
