@@ -215,3 +215,27 @@ def test_effect_bounds_contain_every_prediction(model, data):
     dense = np.array([model.prototype(a, k) for a in model.actions for k in range(model[a].n_classes)])
     np.testing.assert_allclose(low, np.minimum(dense.min(axis=0), 0.0))
     np.testing.assert_allclose(high, np.maximum(dense.max(axis=0), 0.0))
+
+
+def test_learning_from_the_store_reads_blocks_and_gives_the_same_model(model, data, tmp_path, monkeypatch):
+    """The dataset's block-wise views learn exactly what in-memory arrays learn, and the
+    learner never asks for the whole matrix."""
+    from affexp.data import Dataset
+    from affexp.data.matrix import FeatureMatrix
+
+    layout, d = data
+    ds = Dataset.from_arrays(tmp_path / "d", layout, d["entities"], d["effects"], d["actions"])
+    reads = []
+    block = FeatureMatrix.block
+
+    def spy(self, rows, cols=None):
+        out = block(self, rows, cols)
+        reads.append(out.size)
+        return out
+
+    monkeypatch.setattr(FeatureMatrix, "block", spy)
+    monkeypatch.setattr(FeatureMatrix, "__array__", lambda *a, **k: pytest.fail("the full matrix was read"))
+    again = fit_affordance_model(ds.entities, ds.effects, ds.actions, layout, clusterer=CLUSTERER,
+                                 classifier=CLASSIFIER, settings=SETTINGS, seed=0)
+    assert again.hash == model.hash
+    assert reads and max(reads) < len(ds) * layout.n_features / len(ACTIONS) + 1  # at most one action's rows
