@@ -20,6 +20,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from affexp.data.matrix import read_block
+
 from affexp.features.layout import GROUPS, FeatureLayout
 
 
@@ -38,7 +40,7 @@ def column_scale(layout: FeatureLayout, features: np.ndarray, group_weights: Map
 
 def scaled_effects(effects: np.ndarray, rows: np.ndarray, features: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """``effects[rows][:, features] * scale`` as float64, reading only the needed cells."""
-    out = np.asarray(effects[np.ix_(np.asarray(rows), np.asarray(features))], dtype=np.float64)
+    out = read_block(effects, np.asarray(rows), np.asarray(features)).astype(np.float64)
     out *= scale
     return out
 

@@ -163,7 +163,7 @@ def figure(rows: list[dict[str, Any]], path: Path) -> Any:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
+    fig, axes = plt.subplots(1, 4, figsize=(19, 4.4))
     panels = [("disk_mb", "disk (MB)", ("collect",)), ("wall_s", "wall time (s)", ("collect", "learn")),
               ("peak_rss_mb", "peak RSS (MB)", ("collect", "learn"))]
     styles = {"kinematic": "-o", "dart": "--s"}
@@ -187,6 +187,17 @@ def figure(rows: list[dict[str, Any]], path: Path) -> Any:
         ax.set_title(label)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
+    ax = axes[3]  # which learning step grows fastest
+    learn = sorted((r for r in rows if r["world"] == "kinematic" and r["stage"] == "learn"), key=lambda r: r["instances"])
+    for step in (learn[0]["steps_s"] if learn else {}):
+        if step != "total":
+            ax.plot([r["instances"] for r in learn], [max(r["steps_s"][step], 1e-3) for r in learn], "-o", label=step)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("relation instances")
+    ax.set_title("learn steps, kinematic (s, all actions)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
     fig.suptitle("affexp cost curves (2 workers on 2 shared cores; 35 103 features; default learning config)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -221,6 +232,7 @@ def main() -> None:
     p.add_argument("--keep", action="store_true")
     p.add_argument("--no-mlflow", action="store_true")
     p.add_argument("--figure", default=str(FIGURES / "cost_curves.png"))
+    p.add_argument("--replot", help="draw (and log) the figure from a saved cost_curves.json, measuring nothing")
     p.add_argument("--stage", choices=["collect", "learn"], help=argparse.SUPPRESS)
     p.add_argument("--world", help=argparse.SUPPRESS)
     p.add_argument("--settings", type=int, help=argparse.SUPPRESS)
@@ -229,6 +241,9 @@ def main() -> None:
     args = p.parse_args()
     if args.stage:
         return child(args)
+    if args.replot:
+        rows = json.loads(Path(args.replot).read_text())
+        return report(rows, args)
     plan = [(w, int(n)) for w, sizes in (("kinematic", args.kinematic), ("dart", args.dart))
             for n in sizes.split(",") if n]
     scratch = Path(args.scratch or tempfile.mkdtemp(prefix="bench_scaling_"))
@@ -253,13 +268,25 @@ def main() -> None:
     finally:
         if not args.keep and not args.scratch:
             shutil.rmtree(scratch, ignore_errors=True)
+    report(rows, args)
+
+
+def report(rows: list[dict[str, Any]], args: argparse.Namespace) -> None:
     for key in ("wall_s", "peak_rss_mb", "disk_mb"):
         for (world, stage), s in slopes(rows, key).items():
             if s:
                 print(f"log-log slope of {key:12s} {world:9s} {stage:7s}: " + ", ".join(f"{v:.2f}" for v in s))
+    learn = sorted((r for r in rows if r["world"] == "kinematic" and r["stage"] == "learn"), key=lambda r: r["instances"])
+    if len(learn) >= 2:
+        a, b = learn[-2], learn[-1]
+        growth = {k: math.log(max(b["steps_s"][k], 1e-9) / max(a["steps_s"][k], 1e-9)) / math.log(b["instances"] / a["instances"])
+                  for k in a["steps_s"] if k != "total"}
+        print("learn steps, log-log slope between the two largest kinematic sizes: "
+              + ", ".join(f"{k} {v:.2f}" for k, v in sorted(growth.items(), key=lambda kv: -kv[1])))
     json_path = Path(args.figure).with_suffix(".json")
     json_path.parent.mkdir(parents=True, exist_ok=True)
-    json_path.write_text(json.dumps(rows, indent=1, sort_keys=True))
+    if not args.replot or Path(args.replot).resolve() != json_path.resolve():
+        json_path.write_text(json.dumps(rows, indent=1, sort_keys=True))
     fig = figure(rows, Path(args.figure))
     print(f"figure {args.figure}, data {json_path}")
     if not args.no_mlflow:
