@@ -21,8 +21,15 @@ settings, the unit of writing and resuming: block ``b`` of every array is one fi
 file. Inside a shard, features are chunked by ``COLUMN_BLOCK`` columns, so a read of some
 columns decompresses only the column blocks that hold them; scans are chunked per action
 and block (25 images, 1.6 MB before compression: fewer, larger chunks write faster and
-reading one image back for a replay still takes milliseconds). Chunks are blosc/zstd compressed (byte shuffle for float32 features, 89-95 % exact
-zeros; bit shuffle for mm ranges) and carry a CRC-32C that zarr checks on every read.
+reading one image back for a replay still takes milliseconds). Chunks are blosc/zstd
+compressed (byte shuffle for float32 features, 89-95 % exact zeros; bit shuffle for mm
+ranges) and carry a CRC-32C that zarr checks on every read.
+
+Why zarr: a kept library whose arrays are chunked, compressed and partially readable,
+whose shards are separate files that processes write in parallel without locks, and which
+other tools (xarray, dask, napari) open as they are. HDF5 needs a single writer (or MPI)
+for one file; one ``.npz`` per block could be neither read column-block-wise nor
+memory-mapped.
 """
 
 from __future__ import annotations

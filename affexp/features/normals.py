@@ -59,9 +59,21 @@ def _shifted(a: np.ndarray, axis: int, step: int, ahead: bool) -> np.ndarray:
 
 
 def _central_diff(a: np.ndarray, axis: int, step: int) -> np.ndarray:
-    """``a[i+step] - a[i-step]`` along ``axis``, clamped to the border (one-sided there)."""
-    out = _shifted(a, axis, step, True)
-    out -= _shifted(a, axis, step, False)
+    """``a[i+step] - a[i-step]`` along ``axis``, clamped to the border (one-sided there).
+    Subtracts slices straight into the result (no shifted copies)."""
+    n = a.shape[axis]
+    if 2 * step >= n:
+        return _shifted(a, axis, step, True) - _shifted(a, axis, step, False)
+
+    def sl(start: int | None, stop: int | None) -> tuple[slice, ...]:
+        idx = [slice(None)] * a.ndim
+        idx[axis] = slice(start, stop)
+        return tuple(idx)
+
+    out = np.empty_like(a)
+    np.subtract(a[sl(2 * step, None)], a[sl(None, n - 2 * step)], out=out[sl(step, n - step)])
+    np.subtract(a[sl(step, 2 * step)], a[sl(0, 1)], out=out[sl(None, step)])
+    np.subtract(a[sl(n - 1, n)], a[sl(n - 2 * step, n - step)], out=out[sl(n - step, None)])
     return out
 
 
