@@ -3,7 +3,8 @@
 Run: ``.venv/bin/python tests/benchmarks/bench_learning.py [--dataset DIR] [--per-action N]``.
 Without ``--dataset`` it learns from synthetic relation instances with the thesis' layout
 (30 x 30 grid, 18-bin histograms: 35 103 features) and 1 000 instances per action (5 000 in
-all), written as float32 memmaps like a collected dataset, with the default config
+all), written as float32 memmaps (a collected ``--dataset`` is read block-wise from its
+zarr store instead), with the default config
 (k-means k = 20, ReliefF 20 per class / 1 500 features, SVM, 25 % holdout). Also prints
 the model summary, the peak memory, and the time to predict a batch of 1 000 entities.
 """
