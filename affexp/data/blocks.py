@@ -15,7 +15,6 @@ receives them from remote workers) and written by whoever has the store's direct
 from __future__ import annotations
 
 import json
-import os
 import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -157,16 +156,15 @@ class BlockData:
 
 
 def _file_facts(root: Path, keys: Sequence[str]) -> dict[str, dict[str, int]]:
-    """Size and CRC-32 of the block's files (fsynced first: the record must not outlive them)."""
+    """Size and CRC-32 of the block's files. They are not fsynced: after a power cut a
+    record may outlive its data, and a resumed collection finds that by these facts."""
     out = {}
     base = arrays.store_path(root)
     for key in keys:
         path = base / key
         if not path.exists():  # an all-zero block: zarr stores nothing, reads give zeros
             continue
-        with open(path, "rb") as f:
-            data = f.read()
-            os.fsync(f.fileno())
+        data = path.read_bytes()
         out[key] = {"bytes": len(data), "crc32": zlib.crc32(data)}
     return out
 

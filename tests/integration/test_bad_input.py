@@ -125,7 +125,16 @@ def test_a_truncated_or_altered_dataset_is_reported_by_name(learned, tmp_path):
 
     shutil.rmtree(copy)
     shutil.copytree(dataset, copy)
-    entities = copy / "entities.npy"
-    entities.write_bytes(entities.read_bytes()[:-1000])
+    entities = copy / "store.zarr" / "entities" / "c" / "0" / "0"  # the first block's shard
+    entities.write_bytes(entities.read_bytes()[:-100])
     out = _affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={copy}"], tmp_path)
-    _one_line_error(out, "entities.npy")
+    _one_line_error(out, "entities/c/0/0")
+
+    shutil.rmtree(copy)
+    shutil.copytree(dataset, copy)
+    effects = copy / "store.zarr" / "effects" / "c" / "0" / "0" / "0"
+    data = bytearray(effects.read_bytes())
+    data[len(data) // 3] ^= 0xFF  # same size: only the chunk checksums can tell, when learning reads it
+    effects.write_bytes(bytes(data))
+    out = _affexp(["debug=kinematic", "stages=[collect,learn]", f"inputs.dataset={copy}"], tmp_path)
+    _one_line_error(out, "effects")
