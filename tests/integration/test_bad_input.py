@@ -19,14 +19,20 @@ def _affexp(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run([str(AFFEXP), *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=600)
 
 
+#: Progress lines a stage may print before it meets the problem (affexp/progress.py).
+PROGRESS = ("collect:", "learn:", "plan:", "execute:", "benchmark:", "sequences:")
+
+
 def _one_line_error(out: subprocess.CompletedProcess, *needles: str) -> str:
+    """One ``affexp: error:`` line, last on stderr; before it at most the stages' progress lines."""
     assert out.returncode != 0, out.stdout[-2000:]
     lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1, out.stderr[-3000:]
-    assert lines[0].startswith("affexp: error: ")
+    assert lines and "Traceback" not in out.stderr, out.stderr[-3000:]
+    assert lines[-1].startswith("affexp: error: "), out.stderr[-3000:]
+    assert all(ln.startswith(PROGRESS) for ln in lines[:-1]), out.stderr[-3000:]
     for needle in needles:
-        assert needle in lines[0], lines[0]
-    return lines[0]
+        assert needle in lines[-1], lines[-1]
+    return lines[-1]
 
 
 CONFIG_MISTAKES = [
@@ -125,7 +131,16 @@ def test_a_truncated_or_altered_dataset_is_reported_by_name(learned, tmp_path):
 
     shutil.rmtree(copy)
     shutil.copytree(dataset, copy)
-    entities = copy / "entities.npy"
-    entities.write_bytes(entities.read_bytes()[:-1000])
+    entities = copy / "store.zarr" / "entities" / "c" / "0" / "0"  # the first block's shard
+    entities.write_bytes(entities.read_bytes()[:-100])
     out = _affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={copy}"], tmp_path)
-    _one_line_error(out, "entities.npy")
+    _one_line_error(out, "entities/c/0/0")
+
+    shutil.rmtree(copy)
+    shutil.copytree(dataset, copy)
+    effects = copy / "store.zarr" / "effects" / "c" / "0" / "0" / "0"
+    data = bytearray(effects.read_bytes())
+    data[len(data) // 3] ^= 0xFF  # same size: only the chunk checksums can tell, when learning reads it
+    effects.write_bytes(bytes(data))
+    out = _affexp(["debug=kinematic", "stages=[collect,learn]", f"inputs.dataset={copy}"], tmp_path)
+    _one_line_error(out, "effects")
