@@ -28,6 +28,10 @@ GROUPS: dict[str, str] = {
     "sampler": "affexp.samplers",
 }
 
+#: Hydra config folder of a group whose options live below another group's folder
+#: (``collect/sampler=coverage``); every other group's folder is its own name.
+CONFIG_DIRS: dict[str, str] = {"sampler": "collect/sampler"}
+
 #: Entry points whose value is a package holding Hydra config files (``pkg://`` path).
 CONFIG_GROUP = "affexp.hydra_conf"
 
@@ -167,10 +171,11 @@ def config_file(group: str, name: str) -> str | None:
     """
     from importlib import resources
 
+    folder = CONFIG_DIRS.get(group, group)
     for ep in sorted(_entry_points(CONFIG_GROUP).values(), key=lambda e: (e.value != "affexp.conf", e.name)):
         try:
-            if resources.files(ep.value).joinpath(group, f"{name}.yaml").is_file():
-                return f"{ep.value}/{group}/{name}.yaml"
+            if resources.files(ep.value).joinpath(*folder.split("/"), f"{name}.yaml").is_file():
+                return f"{ep.value}/{folder}/{name}.yaml"
         except (ModuleNotFoundError, TypeError, OSError):
             continue
     return None
@@ -183,7 +188,8 @@ def missing_config_message(group: str, name: str) -> str | None:
     ep = _entry_points(GROUPS[group])[name]
     dist = getattr(ep, "dist", None)
     who = f"{dist.name} {dist.version}" if dist else ep.value
-    return (f"{group} {name!r} is registered (by {who}) but has no config file {group}/{name}.yaml in Hydra's "
+    return (f"{group} {name!r} is registered (by {who}) but has no config file {CONFIG_DIRS.get(group, group)}/"
+            f"{name}.yaml in Hydra's "
             f"search path; its distribution must ship that file as package data in a package it registers "
             f"under the {CONFIG_GROUP!r} entry points (see the README's plugin section)")
 
