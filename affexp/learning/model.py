@@ -20,6 +20,7 @@ import numpy as np
 from affexp.errors import ConfigError, DataError
 from affexp.features.layout import FeatureLayout
 from affexp.learning import persistence
+from affexp.learning.compact import CompactPredictor
 from affexp.learning.report import summary_table
 from affexp.learning.svc_fast import fast_predict
 
@@ -73,13 +74,34 @@ class ActionModel:
     def prototypes(self) -> np.ndarray:
         return self.prototypes_medoid if self.prototype_kind == "medoid" else self.prototypes_mean
 
+    @property
+    def reads(self) -> np.ndarray:
+        """Sorted feature indices a prediction depends on (the relevant entity features)."""
+        return self.relevant_entity
+
     def predict_ids(self, entities: np.ndarray) -> np.ndarray:
         """Effect ids of a ``B x F`` batch (only the relevant entity columns are read)."""
-        if len(entities) == 0:
+        return self.classify(entities[:, self.relevant_entity])
+
+    def classify(self, x: np.ndarray) -> np.ndarray:
+        """Effect ids of a ``B x len(relevant_entity)`` batch of relevant entity features."""
+        if len(x) == 0:
             return np.zeros(0, dtype=np.int64)
-        x = np.asarray(entities[:, self.relevant_entity], dtype=np.float64)
+        x = np.asarray(x, dtype=np.float64)
         fast = fast_predict(self.classifier, x)
         return (fast if fast is not None else np.asarray(self.classifier.predict(x))).astype(np.int64)
+
+    def effect(self, ids: np.ndarray, x: np.ndarray, columns: np.ndarray | None = None) -> np.ndarray:
+        """The predicted effect on the relevant effect features, ``B x len(relevant_effect)``,
+        or only on the positions ``columns`` of ``relevant_effect``.
+
+        ``ids`` are the predicted effect ids and ``x`` the relevant entity features
+        (:attr:`reads`) of the same ``B`` entities. Every prediction (full or compact,
+        atomic or macro) goes through here, so an effect that depends on the entity needs
+        a change in this one place (and in :attr:`reads`, if it reads other features).
+        """
+        table = self.prototypes if columns is None else self.prototypes[:, columns]
+        return table[np.asarray(ids, dtype=np.int64)]
 
 
 class AffordanceModel:
@@ -114,11 +136,26 @@ class AffordanceModel:
         zero outside the action's relevant effect features."""
         m = self[action]
         e = self._batch(entities)
-        ids = m.predict_ids(e)
+        x = e[:, m.relevant_entity]
+        ids = m.classify(x)
         dtype = e.dtype if np.issubdtype(e.dtype, np.floating) else np.float64
         effects = np.zeros(e.shape, dtype=dtype)
-        effects[:, m.relevant_effect] = m.prototypes[ids]
+        effects[:, m.relevant_effect] = m.effect(ids, x)
         return ids, effects
+
+    # Compact search states (the optional Predictor methods of affexp.protocols).
+    def reads(self, action: str) -> np.ndarray:
+        """Sorted feature indices :meth:`predict_action` reads for ``action``."""
+        return self[action].reads
+
+    def writes(self, action: str) -> np.ndarray:
+        """Sorted feature indices where ``action``'s predicted effect can be non-zero."""
+        return self[action].relevant_effect
+
+    def compact(self, index: np.ndarray) -> CompactPredictor:
+        """A predictor over entity vectors restricted to the sorted features ``index``
+        (which must hold every action's :meth:`reads`); same ids, same effects there."""
+        return CompactPredictor(self.models, index, self.layout.n_features)
 
     def predict(self, entities: np.ndarray) -> dict[str, ActionPrediction]:
         """For every action: effect ids, prototypes and next entities (``entity + prototype``)."""

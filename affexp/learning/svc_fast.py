@@ -10,6 +10,8 @@ not handle, in which case the caller uses ``clf.predict``.
 
 from __future__ import annotations
 
+import weakref
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -35,37 +37,71 @@ def _parts(clf: Any) -> tuple[StandardScaler | None, SVC] | None:
     return scaler, clf
 
 
+@dataclass(frozen=True)
+class _Prepared:
+    """What every call needs from one fitted SVC, computed once (see :func:`_prepare`)."""
+
+    sv: np.ndarray            # (n_sv, d) support vectors
+    sv_norm: np.ndarray       # (n_sv,) their squared norms
+    gamma: float
+    blocks: tuple[tuple[slice, np.ndarray], ...]   # per class: its SV rows, coef[:, rows].T
+    first: np.ndarray         # (n_pairs,) class i of each one-vs-one pair (i < j), libsvm's order
+    second: np.ndarray        # (n_pairs,) class j
+    intercept: np.ndarray     # (n_pairs,) -rho
+    vote_i: np.ndarray        # (n_pairs, n_classes) one-hot of i, for counting votes by a product
+    vote_j: np.ndarray
+
+
+# Prepared data per fitted SVC; dropped with the classifier (and rebuilt if it is refitted).
+_CACHE: "weakref.WeakKeyDictionary[SVC, _Prepared]" = weakref.WeakKeyDictionary()
+
+
+def _prepare(svc: SVC) -> _Prepared:
+    cached = _CACHE.get(svc)
+    if cached is not None and cached.sv is svc.support_vectors_:
+        return cached
+    sv = svc.support_vectors_
+    coef = svc._dual_coef_  # libsvm's own signs (the public attribute flips them when binary)
+    n_sup = svc.n_support_
+    starts = np.concatenate([[0], np.cumsum(n_sup)])
+    n_classes = len(n_sup)
+    blocks = tuple((slice(int(starts[c]), int(starts[c + 1])), np.ascontiguousarray(coef[:, starts[c]:starts[c + 1]].T))
+                   for c in range(n_classes))
+    pairs = [(i, j) for i in range(n_classes) for j in range(i + 1, n_classes)]
+    first = np.array([i for i, _ in pairs], dtype=np.int64)
+    second = np.array([j for _, j in pairs], dtype=np.int64)
+    eye = np.eye(n_classes)
+    out = _Prepared(sv=sv, sv_norm=(sv * sv).sum(axis=1), gamma=float(svc._gamma), blocks=blocks, first=first,
+                    second=second, intercept=np.asarray(svc._intercept_, dtype=np.float64),
+                    vote_i=eye[first], vote_j=eye[second])
+    _CACHE[svc] = out
+    return out
+
+
 def fast_predict(clf: Any, X: np.ndarray) -> np.ndarray | None:
-    """``clf.predict(X)`` for a fitted ``[StandardScaler ->] SVC(kernel="rbf")``, else None."""
+    """``clf.predict(X)`` for a fitted ``[StandardScaler ->] SVC(kernel="rbf")``, else None.
+
+    Pair (i, j)'s decision value is ``sum_{sv in i} k coef[j-1, sv] + sum_{sv in j} k
+    coef[i, sv] + intercept``; the sums over one class's support vectors are one matrix
+    product per class for all pairs at once, and the votes are counted by a product too.
+    """
     parts = _parts(clf)
     if parts is None:
         return None
     scaler, svc = parts
-    sv = svc.support_vectors_
-    coef = svc._dual_coef_  # libsvm's own signs (the public attribute flips them when binary)
-    intercept = svc._intercept_  # = -rho
-    n_sup = svc.n_support_
-    starts = np.concatenate([[0], np.cumsum(n_sup)])
-    n_classes = len(n_sup)
-    gamma = float(svc._gamma)
-    sv_norm = (sv * sv).sum(axis=1)
+    prep = _prepare(svc)
+    n_classes = len(prep.blocks)
     out = np.empty(len(X), dtype=np.int64)
     for lo in range(0, len(X), _ROWS):
         z = np.asarray(X[lo:lo + _ROWS], dtype=np.float64)
         if scaler is not None:
             z = scaler.transform(z)
-        d = (z * z).sum(axis=1)[:, None] - 2.0 * (z @ sv.T) + sv_norm[None, :]
-        k = np.exp(-gamma * np.maximum(d, 0.0))
-        votes = np.zeros((len(z), n_classes), dtype=np.int64)
-        p = 0
-        for i in range(n_classes):
-            si = slice(starts[i], starts[i + 1])
-            for j in range(i + 1, n_classes):
-                sj = slice(starts[j], starts[j + 1])
-                dec = k[:, si] @ coef[j - 1, si] + k[:, sj] @ coef[i, sj] + intercept[p]
-                win_i = dec > 0
-                votes[win_i, i] += 1
-                votes[~win_i, j] += 1
-                p += 1
-        out[lo:lo + len(z)] = votes.argmax(axis=1)  # first maximum, as libsvm
+        d = (z * z).sum(axis=1)[:, None] - 2.0 * (z @ prep.sv.T) + prep.sv_norm[None, :]
+        k = np.exp(-prep.gamma * np.maximum(d, 0.0))
+        # part[c][:, r]: class c's support vectors against coefficient row r
+        part = np.stack([k[:, rows] @ c_t for rows, c_t in prep.blocks], axis=1)   # (B, n_classes, n_classes-1)
+        dec = part[:, prep.first, prep.second - 1] + part[:, prep.second, prep.first] + prep.intercept
+        win = dec > 0
+        votes = win @ prep.vote_i + (~win) @ prep.vote_j
+        out[lo:lo + len(z)] = votes.argmax(axis=1) if n_classes > 1 else 0  # first maximum, as libsvm
     return np.asarray(svc.classes_)[out]

@@ -12,8 +12,14 @@ exactly bfs's best plan (shallowest, then smallest goal error, then queue order)
 ``weight``. The weight only changes the order of expansion: 1 is A* (fewest expansions
 to prove the best plan when h is consistent), above 1 dives towards a first plan sooner,
 0 is breadth-first order with pruning. All nodes of equal ``f`` are expanded together,
-one model call per action. ``max_nodes`` caps the expansions; a capped search reports
-``stats['truncated'] = True`` and returns the best plan it has found, without the guarantee.
+in chunks of one model call per action.
+
+States are compact, no-op steps are not expanded and equal states are merged as in bfs
+(:mod:`affexp.planning.states`; a better path to a known state replaces the open node or
+reopens the state). The node budget (:mod:`affexp.planning.budget`) caps the expansions
+and the open list: a search it stops reports ``stats['status'] = 'budget_exhausted'``
+(``stats['truncated'] = True``) and returns the best plan it has found, without the
+guarantee.
 """
 
 from __future__ import annotations
@@ -26,7 +32,9 @@ import numpy as np
 
 from affexp.errors import ConfigError
 from affexp.planning import expansion as ex
+from affexp.planning.base import MERGE_TOLERANCE, NOOP_TOLERANCE, BudgetedSearch
 from affexp.planning.bounds import step_bounds
+from affexp.planning.frontier import MergeTable
 from affexp.planning.goals import Goal
 from affexp.planning.visual import log_search_tree
 from affexp.protocols import Predictor
@@ -36,113 +44,168 @@ from affexp.types import Plan
 _F_TIE = 1e-9
 
 
-class BestFirstSearch:
+class BestFirstSearch(BudgetedSearch):
     """Batched A* with an admissible step-count heuristic.
 
     ``max_depth``: longest plan considered. ``weight``: multiplies the heuristic in the
-    expansion order (>= 0). ``max_nodes``: most nodes expanded before giving up.
-    ``batch_size``: most nodes per model call (null: every node of the batch).
+    expansion order (>= 0). ``max_nodes``, ``max_memory_mb``: the budget. ``batch_size``:
+    most nodes per model call (null: as many as fit in 64 MB of temporaries). ``compact``,
+    ``prune_noops``/``noop_tolerance``, ``merge_states``/``merge_tolerance``: see
+    :mod:`affexp.planning.states`.
     """
 
+    name = "best_first"
+
     def __init__(self, max_depth: int = 5, weight: float = 1.0, max_nodes: int = 10000,
-                 batch_size: int | None = None):
+                 max_memory_mb: float = 512, batch_size: int | None = None, compact: bool = True,
+                 prune_noops: bool = True, noop_tolerance: float = NOOP_TOLERANCE, merge_states: bool = True,
+                 merge_tolerance: float = MERGE_TOLERANCE):
         self.max_depth = max_depth
         self.weight = weight
         self.max_nodes = max_nodes
+        self.max_memory_mb = max_memory_mb
         self.batch_size = batch_size
+        self.compact = compact
+        self.prune_noops = prune_noops
+        self.noop_tolerance = noop_tolerance
+        self.merge_states = merge_states
+        self.merge_tolerance = merge_tolerance
         self._check_params()
 
     def _check_params(self) -> None:
-        ex.check_max_depth(self.max_depth, "best_first")
-        ex.check_batch_size(self.batch_size, "best_first")
+        self._check_common()
         if isinstance(self.weight, bool) or not isinstance(self.weight, (int, float)) \
                 or not math.isfinite(self.weight) or self.weight < 0:
             raise ConfigError(f"planner 'best_first' weight must be a finite number >= 0, got {self.weight!r}")
-        if isinstance(self.max_nodes, bool) or not isinstance(self.max_nodes, int) or self.max_nodes < 1:
-            raise ConfigError(f"planner 'best_first' max_nodes must be an integer >= 1, got {self.max_nodes!r}")
-
-    def get_params(self, deep: bool = True) -> dict[str, object]:
-        return {"max_depth": self.max_depth, "weight": self.weight, "max_nodes": self.max_nodes,
-                "batch_size": self.batch_size}
 
     def plan(self, model: Predictor, entity: np.ndarray, goal: Goal, recorder: Recorder | None = None) -> Plan:
         self._check_params()
         started = time.perf_counter()
         entity = ex.check_inputs(model, entity, goal)
         bounds = step_bounds(model, goal.layout)
-        tree, effects = ex.start_tree(model, goal, entity)
-        stats: dict[str, object] = {"strategy": "best_first", "weight": self.weight, "max_depth": self.max_depth,
-                                    "bounds": bounds.source}
+        space = self._space(model, goal)
+        budget = self._budget(space)
+        tree, state, effect = ex.start_tree(space, entity)
+        stats = {**self._stats(space, budget), "weight": self.weight, "bounds": bounds.source}
         if tree.satisfied[0]:
-            return ex.finish(model, tree, entity, 0, started=started, nodes_expanded=0,
+            return ex.finish(model, tree, entity, 0, started=started, nodes_expanded=0, max_depth=self.max_depth,
                              stats={**stats, "expanded_per_depth": [], "model_calls": 0})
 
-        w = float(self.weight)
-        h0 = float(goal.steps_needed(entity[None, :], effects, bounds)[0])
-        # open list: (f, node id) -> node's vectors, depth and heuristic
-        heap: list[tuple[float, int]] = []
-        nodes: dict[int, tuple[np.ndarray, np.ndarray, int, float]] = {}
+        search = _AStar(self, space, tree, bounds, budget)
+        search.run(state, effect)
+        stats.update(expanded_per_depth=search.expanded_per_depth, model_calls=search.calls, pruned=search.pruned,
+                     noops=search.noops, merged=search.merged, plans_found=int(tree.satisfied[1:].sum()))
+        log_search_tree(recorder, tree, search.best, model.actions)
+        return ex.finish(model, tree, entity, search.best, started=started, nodes_expanded=search.expanded,
+                         max_depth=self.max_depth, stats=stats, exhausted=search.exhausted())
+
+
+class _AStar:
+    """One best-first search: the open list, the merge table and the counters."""
+
+    def __init__(self, strategy: BestFirstSearch, space, tree, bounds, budget):
+        self.space, self.tree, self.bounds, self.budget = space, tree, bounds, budget
+        self.max_depth, self.w = strategy.max_depth, float(strategy.weight)
+        self.heap: list[tuple[float, int]] = []
+        self.open: dict[int, tuple[np.ndarray, np.ndarray, int, float]] = {}   # node -> state, effect, g, h
+        self.table = MergeTable(tree)
+        self.best: int | None = None
+        self.bound = self.max_depth          # deepest plan still worth finding
+        self.expanded_per_depth: list[int] = []
+        self.expanded = self.calls = self.pruned = self.noops = self.merged = 0
+        self.dropped_gh = math.inf           # smallest depth + h of a node the budget left unexpanded
+
+    def run(self, state: np.ndarray, effect: np.ndarray) -> None:
+        space = self.space
+        h0 = float(space.goal.steps_needed(state, effect, self.bounds)[0])
+        self.table.admit(np.array([0]), space.keys(state))
         if h0 <= self.max_depth:
-            heap.append((w * h0, 0))
-            nodes[0] = (entity, effects[0], 0, h0)
-        best: int | None = None
-        bound = self.max_depth          # deepest plan still worth finding
-        expanded_per_depth = [0] * self.max_depth
-        calls = pruned = 0
-        truncated = False
-        while heap:
-            f0 = heap[0][0]
-            if f0 / max(w, 1.0) > bound + _F_TIE:
+            self._push(0, state[0], effect[0], 0, h0)
+        while self.heap:
+            f0 = self.heap[0][0]
+            if f0 / max(self.w, 1.0) > self.bound + _F_TIE:
                 break                   # every open node needs more than `bound` steps
-            if sum(expanded_per_depth) >= self.max_nodes:
-                truncated = True
-                break
-            batch = []
-            while heap and heap[0][0] <= f0 + _F_TIE:
-                _, nid = heapq.heappop(heap)
-                ent, eff, g, h = nodes.pop(nid)
-                if g + h <= bound and g < bound:
-                    batch.append((nid, ent, eff, g))
-                else:
-                    pruned += 1
-            if not batch:
-                continue
-            room = self.max_nodes - sum(expanded_per_depth)
+            batch = self._pop_batch(f0)
+            room = self.budget.nodes - self.expanded
             if len(batch) > room:
-                batch, truncated = batch[:room], True
-            depth = np.array([b[3] for b in batch])
-            kids = ex.expand(model, goal, tree, np.array([b[0] for b in batch]), np.stack([b[1] for b in batch]),
-                             np.stack([b[2] for b in batch]), batch_size=self.batch_size, bounds=bounds,
-                             keep=depth + 1 < self.max_depth)
-            del batch
-            calls += kids.calls
-            for g in depth:
-                expanded_per_depth[int(g)] += 1
-            kid_depth = np.tile(depth + 1, len(model.actions))
-            hits = kids.ids[kids.satisfied]
-            if hits.size:
-                ranked = tree.ranked(hits if best is None else np.append(hits, best))
-                best = int(ranked[0])
-                bound = int(tree.depth[best])
-            h = kids.steps
-            keep = ~kids.satisfied & (kid_depth < self.max_depth) & (kid_depth + h <= bound)
-            pruned += int((~kids.satisfied).sum() - keep.sum())
-            f = kid_depth + w * h
-            row_of = np.full(len(kids.ids), -1)
-            row_of[kids.kept] = np.arange(kids.kept.size)
-            chosen = np.flatnonzero(keep)
-            # copy only the children that go on the open list, so the batch's arrays are freed
-            ent, eff = kids.entities[row_of[chosen]], kids.effects[row_of[chosen]]
-            for j, i in enumerate(chosen.tolist()):
-                nid = int(kids.ids[i])
-                nodes[nid] = (ent[j], eff[j], int(kid_depth[i]), float(h[i]))
-                heapq.heappush(heap, (float(f[i]), nid))
-            del kids
-            if truncated:
+                self._drop(batch[room:])
+                batch = batch[:room]
+            for lo in range(0, len(batch), self.budget.chunk):
+                self._expand(batch[lo:lo + self.budget.chunk])
+                # keep only what the budget can still expand (the rest of the batch included)
+                self._trim(self.budget.nodes - self.expanded - max(0, len(batch) - lo - self.budget.chunk))
+            if self.expanded >= self.budget.nodes:
+                self._drop([(nid, *self.open[nid]) for _, nid in self.heap if nid in self.open])
                 break
 
-        stats.update(expanded_per_depth=expanded_per_depth, model_calls=calls, pruned=pruned,
-                     truncated=truncated, plans_found=int(tree.satisfied[1:].sum()))
-        log_search_tree(recorder, tree, best, model.actions)
-        return ex.finish(model, tree, entity, best, started=started,
-                         nodes_expanded=int(sum(expanded_per_depth)), stats=stats)
+    def exhausted(self) -> str | None:
+        """The budget message if the budget left a node unexpanded that could still matter."""
+        if self.dropped_gh <= self.bound:
+            return self.budget.exhausted(self.expanded, len(self.expanded_per_depth) - 1)
+        return None
+
+    def _push(self, nid: int, state: np.ndarray, effect: np.ndarray, g: int, h: float) -> None:
+        self.open[nid] = (np.array(state), np.array(effect), g, h)
+        heapq.heappush(self.heap, (g + self.w * h, nid))
+
+    def _pop_batch(self, f0: float) -> list[tuple[int, np.ndarray, np.ndarray, int, float]]:
+        batch = []
+        while self.heap and self.heap[0][0] <= f0 + _F_TIE:
+            _, nid = heapq.heappop(self.heap)
+            node = self.open.pop(nid, None)
+            if node is None:
+                continue                # superseded by a better path to its state
+            _, _, g, h = node
+            if g + h <= self.bound and g < self.bound:
+                batch.append((nid, *node))
+            else:
+                self.pruned += 1
+        return batch
+
+    def _drop(self, nodes) -> None:
+        for nid, _, _, g, h in nodes:
+            self.open.pop(nid, None)
+            self.dropped_gh = min(self.dropped_gh, g + h)
+
+    def _trim(self, room: int) -> None:
+        """Keep only the ``room`` open nodes that would be expanded first: no more can be."""
+        if len(self.open) <= room:
+            return
+        live = [e for e in self.heap if e[1] in self.open]
+        keep = heapq.nsmallest(room, live)
+        kept = {nid for _, nid in keep}
+        self._drop([(nid, *self.open[nid]) for _, nid in live if nid not in kept])
+        self.heap = keep                # a sorted list is a heap
+
+    def _expand(self, batch) -> None:
+        space, tree = self.space, self.tree
+        ids = np.array([b[0] for b in batch], dtype=np.int64)
+        depth = np.array([b[3] for b in batch], dtype=np.int64)
+        kids = ex.expand(space, tree, ids, np.stack([b[1] for b in batch]), np.stack([b[2] for b in batch]),
+                         bounds=self.bounds, keep=depth + 1 < self.max_depth)
+        self.calls += kids.calls
+        self.noops += int(kids.noop.sum())
+        self.expanded += len(batch)
+        for g in depth.tolist():
+            while len(self.expanded_per_depth) <= g:
+                self.expanded_per_depth.append(0)
+            self.expanded_per_depth[g] += 1
+        hits = kids.ids[kids.satisfied]
+        if hits.size:
+            ranked = tree.ranked(hits if self.best is None else np.append(hits, self.best))
+            self.best = int(ranked[0])
+            self.bound = int(tree.depth[self.best])
+        c = kids.candidates
+        kid_depth = depth[c % len(batch)] + 1
+        h = kids.steps[c]
+        sel = np.flatnonzero(~kids.satisfied[c] & (kid_depth < self.max_depth) & (kid_depth + h <= self.bound))
+        self.pruned += int((~kids.satisfied[c]).sum()) - sel.size
+        nodes = kids.ids[c[sel]]
+        kept, superseded = self.table.admit(nodes, space.keys(kids.states[sel]))
+        self.merged += sel.size - len(kept)
+        for j in kept:
+            rep = superseded.get(j)
+            if rep is not None and self.open.pop(rep, None) is not None:
+                self.merged += 1        # the open node of that state gives way to a better path
+            row = int(sel[j])
+            self._push(int(nodes[j]), kids.states[row], kids.effects[row], int(kid_depth[row]), float(h[row]))

@@ -1,14 +1,16 @@
 """What every search strategy shares: checked inputs, batched expansion, the final Plan.
 
-Expansion follows Algorithm 1 lines 12-18 for a whole batch of nodes at once: for each
-action, one model call predicts the effect of that action on every node of the batch;
-next entity = entity + prototype, next total effect = total effect + prototype. The goal
-is tested on each child as it is generated.
+Expansion follows Algorithm 1 lines 12-18 for a chunk of nodes at once: for each action,
+one model call predicts the effect of that action on every node of the chunk; next
+state = state + predicted effect, next total effect = total effect + predicted effect.
+The goal is tested on each child as it is generated.
 
-Search nodes carry their accumulated effect only on :attr:`Goal.effect_index` (the goal
-never reads the rest), and the finished plan is *replayed* through the model along its
-action sequence to recover the full predicted entities and effects of its steps, so the
-search never stores full feature vectors of nodes that are no longer on its frontier.
+Search nodes carry the state vectors of :class:`~affexp.planning.states.SearchSpace`
+(compact when the model says what it reads) and their accumulated effect only on
+:attr:`Goal.effect_index` (the goal never reads the rest). The finished plan is
+*replayed* through the full model along its action sequence to recover the full
+predicted entities and effects of its steps, so the search never stores full feature
+vectors of nodes that are no longer on its frontier.
 """
 
 from __future__ import annotations
@@ -23,7 +25,9 @@ import numpy as np
 
 from affexp.errors import ConfigError, DataError
 from affexp.planning.bounds import StepBounds
+from affexp.planning.budget import BUDGET_EXHAUSTED, FOUND, NO_PLAN, no_plan_message
 from affexp.planning.goals import Goal
+from affexp.planning.states import SearchSpace
 from affexp.planning.tree import SearchTree
 from affexp.protocols import Predictor
 from affexp.types import Plan, PlanStep
@@ -55,102 +59,91 @@ def check_inputs(model: Predictor, entity: np.ndarray, goal: Goal) -> np.ndarray
     return e
 
 
-def predict(model: Predictor, action: str, entities: np.ndarray,
-            batch_size: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """``model.predict_action`` with its output checked, in chunks of ``batch_size``."""
-    n, f = entities.shape
-    step = n if batch_size is None else batch_size
-    ids_parts, eff_parts = [], []
-    for lo in range(0, n, max(step, 1)):
-        ids, eff = model.predict_action(action, entities[lo:lo + step])
-        ids = np.asarray(ids).reshape(-1)
-        eff = np.asarray(eff, dtype=np.float64)
-        m = min(step, n - lo)
-        if ids.shape != (m,) or eff.shape != (m, f):
-            raise DataError(f"model.predict_action({action!r}) returned ids {ids.shape} and effects {eff.shape} "
-                            f"for {m} entities; expected ({m},) and ({m}, {f})")
-        ids_parts.append(ids.astype(np.int64))
-        eff_parts.append(eff)
-    if len(eff_parts) == 1:
-        return ids_parts[0], eff_parts[0]
-    return np.concatenate(ids_parts), np.concatenate(eff_parts)
+def predict(model: Predictor, action: str, entities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``model.predict_action`` with its output checked."""
+    m, f = entities.shape
+    ids, eff = model.predict_action(action, entities)
+    ids = np.asarray(ids).reshape(-1)
+    eff = np.asarray(eff, dtype=np.float64)
+    if ids.shape != (m,) or eff.shape != (m, f):
+        raise DataError(f"model.predict_action({action!r}) returned ids {ids.shape} and effects {eff.shape} "
+                        f"for {m} entities; expected ({m},) and ({m}, {f})")
+    return ids.astype(np.int64), eff
 
 
 @dataclass
 class Expansion:
-    """The children of one batch of nodes, action-major (all children by action 0 first).
+    """The children of one chunk of parents, action-major (all children by action 0 first).
 
-    ``entities[j]`` and ``effects[j]`` are the vectors of child ``kept[j]``: only the
-    children of parents the caller wants to expand further keep their vectors.
+    ``ids``, ``satisfied``, ``noop`` (and ``steps`` with bounds) describe every child;
+    ``candidates`` are the positions (into ``ids``) of the children that may be expanded
+    further - of a parent the caller wants to go on from, and not a no-op - and
+    ``states``/``effects`` their vectors, row for row.
     """
 
     ids: np.ndarray
-    kept: np.ndarray
-    entities: np.ndarray
-    effects: np.ndarray
     satisfied: np.ndarray
-    distance: np.ndarray
+    noop: np.ndarray
     steps: np.ndarray | None
+    candidates: np.ndarray
+    states: np.ndarray
+    effects: np.ndarray
     calls: int
 
 
-def expand(model: Predictor, goal: Goal, tree: SearchTree, parents: np.ndarray, entities: np.ndarray,
-           effects: np.ndarray, *, batch_size: int | None = None, bounds: StepBounds | None = None,
-           keep: bool | np.ndarray = True) -> Expansion:
-    """Generate, add to ``tree`` and goal-test every child of ``parents``.
+def expand(space: SearchSpace, tree: SearchTree, parents: np.ndarray, states: np.ndarray, effects: np.ndarray, *,
+           bounds: StepBounds | None = None, keep: bool | np.ndarray = True) -> Expansion:
+    """Generate, add to ``tree`` and goal-test every child of ``parents`` (one model call
+    per action: the caller sends chunks of the size it can afford).
 
-    ``entities`` ``(B, F)`` and ``effects`` ``(B, len(goal.effect_index))`` belong to
-    ``parents``. ``keep`` (one flag, or one per parent) says whose children keep their
-    vectors; the others' are dropped as soon as they are tested, so the last level of a
-    search never holds ``5 B`` full feature vectors. With ``bounds``, ``steps`` holds
-    :meth:`Goal.steps_needed` of each child.
+    ``states`` ``(B, space.width)`` and ``effects`` ``(B, len(goal.effect_index))``
+    belong to ``parents``. ``keep`` (one flag, or one per parent) says whose children
+    may be expanded further; only those, and only when their step is not a no-op, keep
+    their vectors. With ``bounds``, ``steps`` holds :meth:`Goal.steps_needed` of each child.
     """
+    model, goal = space.model, space.goal
     n, n_actions = len(parents), len(model.actions)
-    kp = np.flatnonzero(np.broadcast_to(np.asarray(keep, dtype=bool), (n,)))
-    out_ent = np.empty((n_actions * kp.size, entities.shape[1]))
-    out_eff = np.empty((n_actions * kp.size, goal.effect_index.size))
-    ids_l, sat_l, dist_l, steps_l = [], [], [], []
-    calls = 0
+    keep_parent = np.broadcast_to(np.asarray(keep, dtype=bool), (n,))
+    ids_l, sat_l, noop_l, steps_l, cand_l, st_l, ef_l = [], [], [], [], [], [], []
     for a, action in enumerate(model.actions):
-        eids, eff = predict(model, action, entities, batch_size)
-        calls += math.ceil(n / (batch_size or n))
-        rows = slice(a * kp.size, (a + 1) * kp.size)
-        if kp.size == n:                      # write the children straight into the output
-            nxt = np.add(entities, eff, out=out_ent[rows])
-        else:
-            nxt = entities + eff
-            out_ent[rows] = nxt[kp]
-        nxt_eff = effects + eff[:, goal.effect_index]
+        eids, eff = predict(model, action, states)
+        nxt = states + eff
+        nxt_eff = effects + eff[:, space.effect_cols]
+        noop = space.noop(action, eff)
         del eff
-        out_eff[rows] = nxt_eff[kp]
         sat = goal.satisfied(nxt, nxt_eff, action, eids)
         dist = goal.distance(nxt, nxt_eff, action, eids)
         err = goal.error(nxt, nxt_eff, action, eids)
         ids_l.append(tree.add(parents, a, eids, dist, err, sat))
         sat_l.append(sat)
-        dist_l.append(dist)
+        noop_l.append(noop)
         if bounds is not None:
             steps_l.append(goal.steps_needed(nxt, nxt_eff, bounds, action, eids))
+        rows = np.flatnonzero(keep_parent & ~noop)
+        cand_l.append(a * n + rows)
+        st_l.append(nxt[rows] if rows.size < n else nxt)
+        ef_l.append(nxt_eff[rows])
         del nxt
     return Expansion(
         ids=np.concatenate(ids_l),
-        kept=(np.arange(n_actions)[:, None] * n + kp[None, :]).ravel(),
-        entities=out_ent,
-        effects=out_eff,
         satisfied=np.concatenate(sat_l),
-        distance=np.concatenate(dist_l),
+        noop=np.concatenate(noop_l),
         steps=np.concatenate(steps_l) if bounds is not None else None,
-        calls=calls,
+        candidates=np.concatenate(cand_l),
+        states=np.concatenate(st_l) if len(st_l) > 1 else st_l[0],
+        effects=np.concatenate(ef_l) if len(ef_l) > 1 else ef_l[0],
+        calls=n_actions,
     )
 
 
-def start_tree(model: Predictor, goal: Goal, entity: np.ndarray) -> tuple[SearchTree, np.ndarray]:
-    """The tree holding only the start node, and the start node's (empty) compact effect."""
-    ent = entity[None, :]
+def start_tree(space: SearchSpace, entity: np.ndarray) -> tuple[SearchTree, np.ndarray, np.ndarray]:
+    """The tree holding only the start node, its state and its (empty) tracked effect."""
+    goal = space.goal
+    state = space.start(entity)[None, :]
     eff = np.zeros((1, goal.effect_index.size))
-    tree = SearchTree(len(model.actions), float(goal.distance(ent, eff)[0]), float(goal.error(ent, eff)[0]),
-                      bool(goal.satisfied(ent, eff)[0]))
-    return tree, eff
+    tree = SearchTree(len(space.model.actions), float(goal.distance(state, eff)[0]),
+                      float(goal.error(state, eff)[0]), bool(goal.satisfied(state, eff)[0]))
+    return tree, state, eff
 
 
 def replay(model: Predictor, tree: SearchTree, entity: np.ndarray, node: int) -> tuple[list[PlanStep], np.ndarray]:
@@ -163,8 +156,8 @@ def replay(model: Predictor, tree: SearchTree, entity: np.ndarray, node: int) ->
         ids, eff = predict(model, action, e[None, :])
         if int(ids[0]) != int(tree.effect_id[i]):
             raise DataError(f"model predicted effect id {int(ids[0])} for {action!r} on replay but "
-                            f"{int(tree.effect_id[i])} during search; its predictions must be deterministic "
-                            f"and independent of the batch")
+                            f"{int(tree.effect_id[i])} during search; its predictions must be deterministic, "
+                            f"independent of the batch and depend only on the features model.reads() names")
         e = e + eff[0]
         total = total + eff[0]
         steps.append(PlanStep(action, int(ids[0]), e.copy(), eff[0].copy()))
@@ -181,11 +174,21 @@ def summarise(model: Predictor, tree: SearchTree, nodes: Sequence[int]) -> list[
 
 
 def finish(model: Predictor, tree: SearchTree, entity: np.ndarray, best: int | None, *, started: float,
-           nodes_expanded: int, stats: dict[str, Any]) -> Plan:
-    """The Plan for ``best`` (a satisfied node) or a failed Plan when ``best`` is None."""
+           nodes_expanded: int, stats: dict[str, Any], max_depth: int, exhausted: str | None = None) -> Plan:
+    """The Plan for ``best`` (a satisfied node) or a failed Plan when ``best`` is None.
+
+    ``exhausted`` is the budget message when the search stopped at its node budget. The
+    result's ``stats`` say how the search ended: ``status`` (``found``, ``no_plan``:
+    every plan up to ``max_depth`` actions was tried, or ``budget_exhausted``),
+    ``message`` (one line) and ``truncated`` (the budget stopped it; a plan found then is
+    the best found so far, not necessarily the best within ``max_depth``).
+    """
     stats = dict(stats)
     stats.setdefault("nodes_generated", tree.size)
+    stats["truncated"] = exhausted is not None
     if best is None:
+        stats["status"] = BUDGET_EXHAUSTED if exhausted else NO_PLAN
+        stats["message"] = exhausted or f"{no_plan_message(max_depth)} ({nodes_expanded} nodes expanded)"
         finite = np.isfinite(tree.distance)
         if finite.any():
             closest = int(np.flatnonzero(finite)[np.argmin(tree.distance[finite])])
@@ -193,5 +196,8 @@ def finish(model: Predictor, tree: SearchTree, entity: np.ndarray, best: int | N
         return Plan(found=False, steps=(), total_effect=None, goal_distance=math.inf, nodes_expanded=nodes_expanded,
                     seconds=time.perf_counter() - started, stats=stats)
     steps, total = replay(model, tree, entity, best)
+    stats["status"] = FOUND
+    stats["message"] = f"plan of {len(steps)} actions after {nodes_expanded} nodes" + \
+        (f"; {exhausted}, so it is the best plan found so far" if exhausted else "")
     return Plan(found=True, steps=tuple(steps), total_effect=total, goal_distance=float(tree.error[best]),
                 nodes_expanded=nodes_expanded, seconds=time.perf_counter() - started, stats=stats)

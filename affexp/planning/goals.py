@@ -30,6 +30,7 @@ terms of deviations measured in scales.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -182,6 +183,12 @@ class Goal:
         self.effect_index = np.unique(np.concatenate([b.index for b in self._effect])) if self._effect \
             else np.zeros(0, dtype=np.int64)
         self._compact = [np.searchsorted(self.effect_index, b.index) for b in self._effect]
+        #: Features of the entity the goal looks at (sorted, unique).
+        self.entity_index = np.unique(np.concatenate([b.index for b in self._entity])) if self._entity \
+            else np.zeros(0, dtype=np.int64)
+        # entity columns of each entity term, for full vectors or those of on_columns()
+        self._entity_width = layout.n_features
+        self._entity_cols = [b.index for b in self._entity]
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any], layout: FeatureLayout) -> "Goal":
@@ -215,11 +222,31 @@ class Goal:
         raise ConfigError(f"goal {self.name!r}: effects have {width} columns; expected {self.layout.n_features} "
                           f"(full) or {self.effect_index.size} (goal.effect_index)")
 
+    def _entity_columns(self, entities: np.ndarray) -> list[np.ndarray]:
+        width = np.asarray(entities).shape[-1]
+        if width == self._entity_width:
+            return self._entity_cols
+        if width == self.layout.n_features:
+            return [b.index for b in self._entity]
+        raise ConfigError(f"goal {self.name!r}: entities have {width} columns; expected {self.layout.n_features} "
+                          f"(full) or {self._entity_width} (the goal's on_columns index)")
+
     def _bands(self, entities: np.ndarray, effects: np.ndarray) -> list[tuple[_Band, np.ndarray]]:
         entities = np.atleast_2d(entities)
         effects = np.atleast_2d(effects)
         out = [(b, b.values(effects, cols)) for b, cols in zip(self._effect, self._effect_columns(effects))]
-        out += [(b, b.values(entities, b.index)) for b in self._entity]
+        out += [(b, b.values(entities, cols)) for b, cols in zip(self._entity, self._entity_columns(entities))]
+        return out
+
+    def on_columns(self, index: np.ndarray) -> "Goal":
+        """The same goal for entity vectors holding only the sorted features ``index``
+        (which must include :attr:`entity_index`); effects stay as described above."""
+        index = np.asarray(index, dtype=np.int64)
+        cols = [np.searchsorted(index, b.index) for b in self._entity]
+        if any(c.size and (c.max() >= index.size or np.any(index[c] != b.index)) for c, b in zip(cols, self._entity)):
+            raise ConfigError(f"goal {self.name!r}: the column index lacks features of its entity terms")
+        out = copy.copy(self)
+        out._entity_width, out._entity_cols = int(index.size), cols
         return out
 
     def _id_matches(self, n: int, action: str | None, effect_ids: np.ndarray | None) -> np.ndarray:

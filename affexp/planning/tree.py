@@ -5,10 +5,14 @@ to depth 5 (3 906 nodes) costs a few hundred kilobytes whatever the feature coun
 node's *code* is its action sequence read as a number in base ``n_actions``; among nodes
 of equal depth, ordering by code is the lexicographic order of action sequences, i.e.
 Algorithm 1's queue order. It is the last, strategy-independent tie-breaker, so bfs and
-best-first return the very same plan.
+best-first return the very same plan. Codes fit in 62 bits up to :attr:`SearchTree.code_depth`
+(26 levels for 5 actions); deeper nodes store code -1 and are ordered by their action
+sequences instead, so no ``max_depth`` overflows.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -23,6 +27,8 @@ class SearchTree:
 
     def __init__(self, n_actions: int, root_distance: float, root_error: float, root_satisfied: bool):
         self.n_actions = n_actions
+        #: Deepest level whose codes fit in an int64 (base ``n_actions`` numbers of 62 bits).
+        self.code_depth = 62 if n_actions < 2 else int(62 // math.log2(n_actions))
         self._cap = 256
         self._data = {k: np.zeros(self._cap, dtype=t) for k, t in _FIELDS.items()}
         self.size = 0
@@ -86,8 +92,9 @@ class SearchTree:
             d["depth"][sl] = 0
             d["code"][sl] = 0
         else:
-            d["depth"][sl] = d["depth"][parents] + 1
-            d["code"][sl] = d["code"][parents] * self.n_actions + action
+            depth = d["depth"][parents] + 1
+            d["depth"][sl] = depth
+            d["code"][sl] = np.where(depth <= self.code_depth, d["code"][parents] * self.n_actions + action, -1)
         d["distance"][sl] = distance
         d["error"][sl] = error
         d["satisfied"][sl] = satisfied
@@ -115,4 +122,29 @@ class SearchTree:
         """
         nodes = np.asarray(nodes, dtype=np.int64)
         d = self._data
+        deep = d["depth"][nodes] > self.code_depth
+        if deep.any():  # rare: plans longer than code_depth; order those by action sequence
+            return np.array(sorted(nodes.tolist(), key=self.rank_key), dtype=np.int64)
         return nodes[np.lexsort((d["code"][nodes], np.round(d["error"][nodes], 9), d["depth"][nodes]))]
+
+    def order(self, nodes: np.ndarray) -> np.ndarray:
+        """Positions that sort ``nodes`` as :meth:`ranked` does."""
+        nodes = np.asarray(nodes, dtype=np.int64)
+        d = self._data
+        if np.any(d["depth"][nodes] > self.code_depth):
+            return np.array(sorted(range(nodes.size), key=lambda j: self.rank_key(int(nodes[j]))), dtype=np.int64)
+        return np.lexsort((d["code"][nodes], np.round(d["error"][nodes], 9), d["depth"][nodes]))
+
+    def queue_order(self, nodes: np.ndarray) -> np.ndarray:
+        """Positions that sort ``nodes`` of one depth in Algorithm 1's queue order."""
+        nodes = np.asarray(nodes, dtype=np.int64)
+        if nodes.size and int(self._data["depth"][nodes[0]]) > self.code_depth:
+            return np.array(sorted(range(nodes.size), key=lambda j: self.actions_of(int(nodes[j]))), dtype=np.int64)
+        return np.argsort(self._data["code"][nodes], kind="stable")
+
+    def rank_key(self, node: int) -> tuple:
+        """The sort key of :meth:`ranked` for one node (smaller is better)."""
+        d = self._data
+        depth = int(d["depth"][node])
+        order = int(d["code"][node]) if depth <= self.code_depth else tuple(self.actions_of(node))
+        return depth, float(np.round(d["error"][node], 9)), order

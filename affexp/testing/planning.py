@@ -4,12 +4,16 @@
 sees one distance ahead (``scan.mean[0,0]``), a box at 0.5 m or closer blocks
 ``move-forward`` and can be lifted, turning looks away from it. :class:`RandomPredictor`
 has random sparse effect prototypes selected by thresholds on one feature per action, for
-comparing strategies on many random goals. Both offer ``effect_bounds()``.
+comparing strategies on many random goals. Both offer ``effect_bounds()``; the toy also
+says which features each action reads and writes (``reads``/``writes``), so searches on it
+use compact states.
 """
 
 from __future__ import annotations
 
 import math
+import re
+import tracemalloc
 from typing import Any
 
 import numpy as np
@@ -73,6 +77,14 @@ class ToyPredictor:
 
     def effect_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         return _bounds(self.prototypes)
+
+    def reads(self, action: str) -> np.ndarray:
+        """The features ``predict_action`` looks at: ahead (0) and tension (4)."""
+        return {"move-forward": np.array([0]), "lift": np.array([0, 4]), "drop": np.array([4])}.get(
+            action, np.zeros(0, dtype=np.int64))
+
+    def writes(self, action: str) -> np.ndarray:
+        return np.flatnonzero(np.any(self.prototypes[action] != 0, axis=0))
 
 
 def toy_entity(ahead: float = 8.0, tension: float = 0.0) -> np.ndarray:
@@ -176,3 +188,56 @@ def check_search_strategy(strategy: Any) -> None:
     held = Goal(layout, name="held", entity=[Term("crane.tension", min=5.0)])
     got = strategy.plan(model, toy_entity(ahead=8.0, tension=9.8), held)
     assert got.found and got.steps == (), "a goal met by the start entity must give an empty found plan"
+
+    _check_budget(strategy)
+
+
+#: The one-line result of a search stopped by its node budget (and what follows it).
+BUDGET_MESSAGE = re.compile(r"budget exhausted after (\d+) nodes at depth (\d+)( \(.*\))?")
+
+
+def _clone(strategy: Any, **params: Any) -> Any:
+    """A copy of ``strategy`` with ``params`` changed (those it has), scikit-learn style."""
+    get = getattr(strategy, "get_params", None)
+    assert callable(get), "a search strategy needs get_params() returning its constructor's keyword arguments"
+    current = dict(get())
+    assert "max_nodes" in current, "a search strategy needs a node budget parameter max_nodes (see affexp.planning.budget)"
+    return type(strategy)(**{**current, **{k: v for k, v in params.items() if k in current}})
+
+
+def _check_budget(strategy: Any) -> None:
+    """``max_nodes`` stops a deep search deterministically with the budget message, and
+    ``max_memory_mb`` (when the strategy has it) bounds the memory a search allocates."""
+    model = ToyPredictor()
+    never = Goal(model.layout, name="never", effect_id=EffectId("lift", 7))   # no such effect class
+    deep = _clone(strategy, max_nodes=7, max_depth=10 ** 6)
+    runs = [deep.plan(model, toy_entity(ahead=8.0), never) for _ in range(2)]
+    for got in runs:
+        assert not got.found and 0 < got.nodes_expanded <= 7, \
+            f"max_nodes=7 with max_depth=10**6: found={got.found}, nodes_expanded={got.nodes_expanded}"
+        assert got.stats.get("status") == "budget_exhausted", \
+            f"a search stopped by max_nodes needs stats['status'] == 'budget_exhausted', got {got.stats.get('status')!r}"
+        m = BUDGET_MESSAGE.fullmatch(str(got.stats.get("message", "")))
+        assert m and int(m.group(1)) == got.nodes_expanded, \
+            f"stats['message'] must read 'budget exhausted after N nodes at depth d', got {got.stats.get('message')!r}"
+    assert (runs[0].nodes_expanded, runs[0].stats["message"]) == (runs[1].nodes_expanded, runs[1].stats["message"]), \
+        "the budget must stop a search at the same node every time"
+
+    if "max_memory_mb" not in strategy.get_params():
+        return
+    wide = FeatureLayout([Block("scan.mean", "scanner", (30, 30), 8.0), Block("encoder.translation", "encoders", (), 1.6),
+                          Block("encoder.rotation", "encoders", (), math.pi / 4), Block("crane.tension", "crane", (), 20.0)])
+    random = RandomPredictor(wide, n_classes=3, seed=0)
+    limit_mb = 4
+    small = _clone(strategy, max_nodes=10 ** 9, max_depth=10 ** 6, max_memory_mb=limit_mb)
+    start = np.full(wide.n_features, 2.0)
+    tracemalloc.start()
+    try:
+        got = small.plan(random, start, Goal(wide, name="never", effect_id=EffectId("lift", 99)))
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert got.stats.get("status") == "budget_exhausted" and BUDGET_MESSAGE.fullmatch(str(got.stats.get("message"))), \
+        f"max_memory_mb={limit_mb} with max_nodes=10**9 must end the search with the budget message"
+    assert peak < 1.5 * limit_mb * 2 ** 20, \
+        f"max_memory_mb={limit_mb}: the search allocated {peak / 2 ** 20:.1f} MB at its peak"

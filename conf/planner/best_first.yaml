@@ -6,13 +6,26 @@
 # expansions when the goal is far in feature terms (advance, stack), none when one
 # action could satisfy it from anywhere (lift). The bounds come from the model's
 # effect_bounds(); a model without it gets no pruning (bfs's expansions).
+# The budget, compact states, no-op pruning and merging work as in bfs (see bfs.yaml).
 name: best_first
 # Longest plan considered.
 max_depth: 5
 # Heuristic weight in the expansion order (>= 0). 1 = A*; > 1 reaches a first plan sooner;
 # 0 = breadth-first order with pruning. The returned plan does not depend on it.
 weight: 1.0
-# Give up after expanding this many nodes (the result then says stats.truncated: true).
+# The node budget: most nodes expanded; the open list is cut to what can still be expanded.
+# A search that reaches it says "budget exhausted after N nodes at depth d" and returns the
+# best plan found so far, if any (stats.truncated: true). 10 000: as bfs.
 max_nodes: 10000
-# Most nodes per model call; null sends every node of a batch at once.
+# The memory budget of the search's states, open list, tree and temporaries, checked before
+# the search starts (the node budget is lowered to what fits). 512 MB: as bfs.
+max_memory_mb: 512
+# Most nodes per model call; null: as many as fit in 64 MB of temporaries.
 batch_size: null
+# Compact states, no-op pruning and state merging: as bfs (see bfs.yaml for the why of each
+# default). All false: A* over Algorithm 1's tree.
+compact: true
+prune_noops: true
+noop_tolerance: 0.02
+merge_states: true
+merge_tolerance: 1.0e-6

@@ -1,5 +1,8 @@
-# Breadth-first forward chaining, the thesis' Algorithm 1 (section 7.2), with the whole
-# frontier of a depth sent through the model in one call per action.
+# Breadth-first forward chaining, the thesis' Algorithm 1 (section 7.2), a level's nodes sent
+# through the model in chunks (one call per action and chunk). With compact, prune_noops and
+# merge_states all false it is Algorithm 1 as written; the defaults return the same plans
+# (checked on the thesis' sample scenes by tests/benchmarks/bench_planning.py) many times
+# faster and in bounded memory.
 name: bfs
 # Longest plan considered: plans of 1..max_depth actions are tested (thesis: 5).
 max_depth: 5
@@ -7,6 +10,36 @@ max_depth: 5
 #        distance to the goal); all: build the whole tree to max_depth and also list every
 #        plan in the result's stats (same best plan, far more work).
 mode: first
-# Most nodes per model call; null sends the whole frontier at once. Set it only to cap
-# memory when the feature vectors are very long.
+# The node budget: most nodes expanded. A search that reaches it stops with
+# "budget exhausted after N nodes at depth d" (stats.status: budget_exhausted), never with
+# "no plan within depth". 10 000 is 12x the complete depth-5 tree of Algorithm 1 (781
+# expansions), so thesis-depth searches never reach it, while a deep search
+# (planner.max_depth=100) ends in seconds.
+max_nodes: 10000
+# The memory budget of the search's own states, tree and temporaries (not the model). Checked
+# before the search starts: the node budget is lowered to what fits, so that no max_depth or
+# max_nodes can exhaust memory. 512 MB holds ~18 000 compact thesis-size nodes (3 200 features)
+# or ~1 800 full 35 103-feature ones, and keeps a job with the loaded model under 1 GB.
+max_memory_mb: 512
+# Most nodes per model call; null: as many as fit in 64 MB of temporaries (or an eighth of
+# max_memory_mb). Only a memory or latency knob: the plan does not depend on it.
 batch_size: null
+# Carry only the features the search can read (the actions' relevant entity features and the
+# goal's), when the model says which they are (AffordanceModel does): 3 196 of 35 103 for the
+# thesis model. Same predictions and goal tests; false keeps full vectors.
+compact: true
+# Do not expand a node whose step changed nothing: every feature the step writes moved by at
+# most noop_tolerance x its max_change (a lift with nothing under the magnet). Its parent reaches
+# all it could, one step sooner; the node itself is still goal-tested.
+prune_noops: true
+# 0.02: the thesis' 2 % relevance threshold - an effect below it is noise by the same rule that
+# decides which features an action affects.
+noop_tolerance: 0.02
+# Expand each state once: nodes whose states agree within merge_tolerance x max_change on every
+# carried feature (the same state reached by two orders of the same steps) are merged, keeping
+# the best path (shallowest, then smallest goal error, then queue order).
+merge_states: true
+# 1e-6 (8 um of an 8 m range): equal up to float rounding. Predicted states that differ by more
+# are different predictions and stay apart, so merging never changes the plan; coarser grids
+# merged no more states on the thesis model (its states differ by whole prototypes).
+merge_tolerance: 1.0e-6

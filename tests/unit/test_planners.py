@@ -25,6 +25,8 @@ from affexp.testing.planning import RandomPredictor, ToyPredictor, toy_entity
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "planner"
 F, TL, TR, LIFT, DROP = "move-forward", "turn-left", "turn-right", "lift", "drop"
+#: The switches that turn the default search into Algorithm 1 as written.
+ALGORITHM_1 = {"compact": False, "prune_noops": False, "merge_states": False}
 
 
 def brute_force(model, entity, goal, max_depth):
@@ -108,7 +110,7 @@ def test_equal_depth_plans_are_ranked_by_goal_distance_then_queue_order(toy, str
 
 def test_mode_all_lists_every_plan_best_first(toy):
     start, goal = toy_entity(0.9), advance(toy.layout)
-    plan = BreadthFirstSearch(mode="all", max_depth=4).plan(toy, start, goal)
+    plan = BreadthFirstSearch(mode="all", max_depth=4, **ALGORITHM_1).plan(toy, start, goal)
     _, every = brute_force(toy, start, goal, 4)
     listed = plan.stats["plans"]
     assert plan.stats["plans_found"] == len(every) == len(listed)
@@ -135,9 +137,10 @@ def test_depth_zero_and_unreachable(toy):
         assert plan.found and plan.steps == () and plan.nodes_expanded == 0
         assert np.all(plan.total_effect == 0)
     never = Goal(toy.layout, entity=[Term("scan.mean[0,1]", target=0.0)])
-    plan = BreadthFirstSearch().plan(toy, toy_entity(0.9), never)
+    plan = BreadthFirstSearch(**ALGORITHM_1).plan(toy, toy_entity(0.9), never)
     assert not plan.found and plan.nodes_expanded == (5 ** 5 - 1) // 4 and math.isinf(plan.goal_distance)
     assert plan.stats["closest"]["distance"] > 0
+    assert plan.stats["status"] == "no_plan" and plan.stats["message"] == "no plan within depth 5 (781 nodes expanded)"
     # best-first proves it from the start node: no action changes that feature
     plan = BestFirstSearch().plan(toy, toy_entity(0.9), never)
     assert not plan.found and plan.nodes_expanded == 0
@@ -185,23 +188,25 @@ def test_random_goals_match_exhaustive_search(seed):
 
 def test_best_first_without_model_bounds_assumes_nothing(toy):
     # h is then 1 for every unsatisfied node: the same plan from the same nodes as bfs
-    plan = BestFirstSearch().plan(NoBounds(toy), toy_entity(0.9), advance(toy.layout))
+    plan = BestFirstSearch(**ALGORITHM_1).plan(NoBounds(toy), toy_entity(0.9), advance(toy.layout))
     assert plan.actions == [F, LIFT, F, F] and plan.stats["bounds"] == "none"
-    assert plan.nodes_expanded == BreadthFirstSearch().plan(toy, toy_entity(0.9), advance(toy.layout)).nodes_expanded
-    informed = BestFirstSearch().plan(toy, toy_entity(0.9), advance(toy.layout))
+    bfs = BreadthFirstSearch(**ALGORITHM_1).plan(toy, toy_entity(0.9), advance(toy.layout))
+    assert plan.nodes_expanded == bfs.nodes_expanded
+    informed = BestFirstSearch(**ALGORITHM_1).plan(toy, toy_entity(0.9), advance(toy.layout))
     assert informed.stats["bounds"] == "model" and informed.nodes_expanded < plan.nodes_expanded / 5
 
 
 def test_best_first_max_nodes_truncates(toy):
     plan = BestFirstSearch(max_nodes=2).plan(toy, toy_entity(0.9), advance(toy.layout))
     assert plan.stats["truncated"] and plan.nodes_expanded <= 2 and not plan.found
+    assert plan.stats["status"] == "budget_exhausted"
 
 
 def test_batched_frontier_one_call_per_action_per_depth(toy):
-    plan = BreadthFirstSearch().plan(toy, toy_entity(0.9), advance(toy.layout))
+    plan = BreadthFirstSearch(**ALGORITHM_1).plan(toy, toy_entity(0.9), advance(toy.layout))
     assert plan.stats["expanded_per_depth"] == [1, 5, 25, 125]
     assert plan.stats["model_calls"] == 4 * 5
-    small = BreadthFirstSearch(batch_size=10).plan(toy, toy_entity(0.9), advance(toy.layout))
+    small = BreadthFirstSearch(batch_size=10, **ALGORITHM_1).plan(toy, toy_entity(0.9), advance(toy.layout))
     assert small.actions == plan.actions and small.stats["model_calls"] == 5 * (1 + 1 + 3 + 13)
 
 
@@ -304,7 +309,7 @@ def test_search_tree_paths_and_sizes(toy):
     import rerun as rr
 
     rec = CapturingRecorder()
-    plan = BreadthFirstSearch().plan(toy, toy_entity(0.9), advance(toy.layout), recorder=rec)
+    plan = BreadthFirstSearch(**ALGORITHM_1).plan(toy, toy_entity(0.9), advance(toy.layout), recorder=rec)
     assert set(rec.logged) == {"search/tree/nodes", "search/tree/edges", "search/tree/plan"}
     assert isinstance(rec.logged["search/tree/nodes"], rr.Points3D)
     nodes = rec.logged["search/tree/nodes"].positions.as_arrow_array()
@@ -319,9 +324,11 @@ def test_tree_colours_and_layout(toy):
     colors = distance_colors(np.array([0.0, 1.0, 2.0, np.inf]))
     assert colors.tolist() == [[40, 190, 80], [235, 200, 40], [210, 50, 40], [150, 150, 150]]
     from affexp.planning import expansion as ex
+    from affexp.planning.states import SearchSpace
 
-    t, eff = ex.start_tree(toy, advance(toy.layout), toy_entity())
-    kids = ex.expand(toy, advance(toy.layout), t, np.array([0]), toy_entity()[None], eff)
+    space = SearchSpace.build(toy, advance(toy.layout))
+    t, state, eff = ex.start_tree(space, toy_entity())
+    kids = ex.expand(space, t, np.array([0]), state, eff)
     pos = node_positions(t)
     assert pos[0].tolist() == [5.0, 0.0, 0.0]
     assert pos[kids.ids, 2].tolist() == [-1.0] * 5

@@ -1,0 +1,69 @@
+"""What the built-in planners share: their common parameters, checks, states and budget.
+
+Both ``bfs`` and ``best_first`` take ``max_depth``, the budget (``max_nodes``,
+``max_memory_mb``), ``batch_size`` and the three switches of
+:mod:`affexp.planning.states` (``compact``, ``prune_noops`` with ``noop_tolerance``,
+``merge_states`` with ``merge_tolerance``). A plugin planner may subclass
+:class:`BudgetedSearch` to get the same parameters and their one-line config errors.
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any
+
+from affexp.planning import budget as bud
+from affexp.planning.expansion import check_batch_size, check_max_depth
+from affexp.planning.goals import Goal
+from affexp.planning.states import MIN_MERGE_TOLERANCE, SearchSpace, check_flag, check_tolerance
+from affexp.protocols import Predictor
+
+#: Default no-op tolerance: the thesis' 2 % relevance threshold (fraction of max_change).
+NOOP_TOLERANCE = 0.02
+#: Default merge grid: a millionth of each feature's max_change (8 um of an 8 m range).
+MERGE_TOLERANCE = 1e-6
+
+
+class BudgetedSearch:
+    """Base of the built-in search strategies (scikit-learn style: ``__init__`` stores its
+    keyword arguments unchanged; :meth:`get_params` reads them back)."""
+
+    name = "search"
+    max_depth: int
+    max_nodes: int
+    max_memory_mb: float
+    batch_size: int | None
+    compact: bool
+    prune_noops: bool
+    noop_tolerance: float
+    merge_states: bool
+    merge_tolerance: float
+
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        names = [p for p in inspect.signature(type(self).__init__).parameters if p != "self"]
+        return {p: getattr(self, p) for p in names}
+
+    def _check_common(self) -> None:
+        check_max_depth(self.max_depth, self.name)
+        check_batch_size(self.batch_size, self.name)
+        bud.check_params(self.name, self.max_nodes, self.max_memory_mb)
+        for key in ("compact", "prune_noops", "merge_states"):
+            check_flag(getattr(self, key), key, self.name)
+        check_tolerance(self.noop_tolerance, "noop_tolerance", self.name)
+        check_tolerance(self.merge_tolerance, "merge_tolerance", self.name, MIN_MERGE_TOLERANCE)
+
+    def _space(self, model: Predictor, goal: Goal) -> SearchSpace:
+        return SearchSpace.build(model, goal, compact=self.compact,
+                                 noop_tolerance=self.noop_tolerance if self.prune_noops else None,
+                                 merge_tolerance=self.merge_tolerance if self.merge_states else None)
+
+    def _budget(self, space: SearchSpace) -> bud.NodeBudget:
+        """Checked before the search starts: the node budget that fits the memory budget."""
+        return bud.node_budget(self.name, max_nodes=self.max_nodes, max_memory_mb=self.max_memory_mb,
+                               max_depth=self.max_depth, n_actions=len(space.model.actions),
+                               state_floats=space.width + space.goal.effect_index.size,
+                               entity_floats=space.width, batch_size=self.batch_size)
+
+    def _stats(self, space: SearchSpace, budget: bud.NodeBudget) -> dict[str, Any]:
+        return {"strategy": self.name, "max_depth": self.max_depth, **space.describe(),
+                "node_budget": budget.nodes, "memory_estimate_mb": round(budget.memory_mb, 1)}
