@@ -100,11 +100,35 @@ class Predictor(Protocol):
     ``predict_action`` takes a batch of entities (``B x F``) and returns the predicted
     effect ids (``B``) and the predicted effect vectors (``B x F``, the prototypes,
     zero outside the action's relevant effect features).
+
+    A predictor may also offer the methods of :class:`CompactablePredictor`; the planners then
+    search on compact states (:mod:`affexp.planning.states`). Without them they search on
+    full vectors, as before.
     """
 
     actions: tuple[str, ...]
 
     def predict_action(self, action: str, entities: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@runtime_checkable
+class CompactablePredictor(Protocol):
+    """The optional Predictor methods that let a search carry only the features it reads.
+
+    ``reads(action)``: the sorted feature indices ``predict_action(action, ...)`` depends on
+    (ids and effects alike; None: unknown). ``writes(action)``: the sorted feature indices
+    where its predicted effect can be non-zero. ``compact(index)``: a Predictor for entity
+    vectors holding only the sorted features ``index`` (a superset of every ``reads``), which
+    reads and writes only those columns and returns the same ids and, on those columns, the
+    same effects as ``predict_action`` on full vectors; None, or no such method, and the
+    planner places compact vectors into full ones for each call instead.
+    """
+
+    def reads(self, action: str) -> np.ndarray | None: ...
+
+    def writes(self, action: str) -> np.ndarray | None: ...
+
+    def compact(self, index: np.ndarray) -> Predictor | None: ...
 
 
 @runtime_checkable

@@ -37,6 +37,8 @@ def format_results_table(results: Sequence[Mapping[str, Any]]) -> str:
     rows = [("goal", "scene", "plan", "monitor", "success")]
     for r in results:
         plan = " ".join(r["plan"]) if r["plan_found"] else "-"
+        if r.get("plan_status") == "budget_exhausted":
+            plan += f"  ({r.get('plan_message')})"
         if r.get("replans"):
             plan += f"  (+{r['replans']} replan{'s' if r['replans'] > 1 else ''})"
         mon = "-" if not r.get("executed") else ("failed" if r.get("detections") else "ok")
@@ -53,6 +55,7 @@ def results_table(results: Sequence[Mapping[str, Any]]) -> dict[str, list[Any]]:
         "name": [r["name"] for r in results],
         "goal": [r["goal"] for r in results],
         "plan_found": [r["plan_found"] for r in results],
+        "plan_status": [r.get("plan_status") for r in results],
         "plan": [" ".join(r["plan"]) for r in results],
         "predicted": [" ".join(str(i) for i in r["predicted"]) for r in results],
         "monitor": [" ".join(r["monitor"]) for r in results],
@@ -68,8 +71,8 @@ def _rate(values: list[bool]) -> float:
 
 
 def summary_metrics(results: Sequence[Mapping[str, Any]]) -> dict[str, float]:
-    """Per goal (and ``all``): plan-found rate, ground-truth success rate of executed plans,
-    monitor detections (and how they compare with the ground truth), replans; with
+    """Per goal (and ``all``): plan-found rate, searches stopped by the node budget,
+    ground-truth success rate of executed plans, monitor detections (and how they compare with the ground truth), replans; with
     replanning, the success rate without it too."""
     groups: dict[str, list[Mapping[str, Any]]] = {"all": list(results)}
     for r in results:
@@ -86,6 +89,7 @@ def summary_metrics(results: Sequence[Mapping[str, Any]]) -> dict[str, float]:
             "monitor_detections": float(sum(bool(r.get("detections")) for r in executed)),
             "detection_rate": _rate([bool(r.get("detections")) for r in executed]),
             "replans": float(sum(int(r.get("replans") or 0) for r in rs)),
+            "plan_budget_exhausted": float(sum(r.get("plan_status") == "budget_exhausted" for r in rs)),
         }
         # The monitor against the ground truth (of the thesis' run, without replanning):
         # detections of real failures, detections of plans that succeeded anyway, and

@@ -21,6 +21,7 @@ from affexp.execution.executor import ExecutionResult
 from affexp.execution.outcomes import Outcome
 from affexp.execution.scenarios import Scenario
 from affexp.stages.cache import atomic_write_text
+from affexp.stages.plan import plan_status
 from affexp.types import GroundTruth, Plan
 
 SCHEMA_VERSION = 1
@@ -32,6 +33,8 @@ FIELDS: tuple[str, ...] = (
     "executed", "executed_actions", "monitor", "detections", "replans", "replan_plans", "stopped",
     "trajectory", "final_state", "success", "outcome", "without_replan", "timings",
 )
+#: Added to schema 1 later: written on every line now, absent from older files.
+ADDED_FIELDS: tuple[str, ...] = ("plan_status", "plan_message")
 
 
 def final_state(gt: GroundTruth, touched: bool) -> dict[str, Any]:
@@ -81,6 +84,8 @@ def build_result(index: int, scenario: Scenario, goal: str, seed: int, plan: Pla
         "plan_found": bool(plan.found), "plan": plan.actions, "predicted": [int(i) for i in plan.effect_ids],
         "goal_distance": plan.goal_distance, "nodes_expanded": int(plan.nodes_expanded),
     }
+    status = plan_status(plan)
+    d["plan_status"], d["plan_message"] = status["status"], status["message"]
     d.update(execution_fields(start, execution, outcome))
     d["without_replan"] = None if without_replan is None else execution_fields(start, *without_replan)
     d["timings"] = {k: float(v) for k, v in timings.items()}

@@ -25,6 +25,7 @@ import numpy as np
 from affexp.errors import ConfigError, DataError
 from affexp.features.layout import FeatureLayout
 from affexp.learning import persistence
+from affexp.learning.compact import CompactPredictor
 from affexp.learning.fit import fit_action
 from affexp.learning.model import ActionModel
 from affexp.learning.settings import LearnSettings
@@ -230,11 +231,35 @@ class MacroPredictor:
         e = np.asarray(entities)
         if e.ndim == 1:
             e = e[None, :]
-        ids = m.predict_ids(e)
+        x = e[:, m.relevant_entity]
+        ids = m.classify(x)
         dtype = e.dtype if np.issubdtype(e.dtype, np.floating) else np.float64
         effects = np.zeros(e.shape, dtype=dtype)
-        effects[:, m.relevant_effect] = m.prototypes[ids]
+        effects[:, m.relevant_effect] = m.effect(ids, x)
         return ids, effects
+
+    # Compact search states (the optional Predictor methods), when the wrapped model has them.
+    def reads(self, action: str) -> np.ndarray | None:
+        if action in self.macros:
+            return self.macros[action].model.reads
+        fn = getattr(self.model, "reads", None)
+        return fn(action) if callable(fn) else None
+
+    def writes(self, action: str) -> np.ndarray | None:
+        if action in self.macros:
+            return self.macros[action].model.relevant_effect
+        fn = getattr(self.model, "writes", None)
+        return fn(action) if callable(fn) else None
+
+    def compact(self, index: np.ndarray) -> Predictor | None:
+        """The atomic model's compact predictor plus the macros on the same columns
+        (None when the wrapped model has no ``compact``)."""
+        make = getattr(self.model, "compact", None)
+        base = make(index) if callable(make) else None
+        if base is None:
+            return None
+        macros = CompactPredictor({n: m.model for n, m in self.macros.items()}, index, self.layout.n_features)
+        return _CompactMacros(base, macros, self.actions)
 
     def expand(self, actions: Sequence[str]) -> list[str]:
         """A plan's actions with every macro replaced by its atomic actions."""
@@ -250,6 +275,18 @@ class MacroPredictor:
 
     def __repr__(self) -> str:
         return f"MacroPredictor({self.model!r}, macros={list(self.macros)})"
+
+
+class _CompactMacros:
+    """:meth:`MacroPredictor.compact`: atomic actions by the model's compact predictor,
+    macros by their own."""
+
+    def __init__(self, base: Predictor, macros: CompactPredictor, actions: tuple[str, ...]):
+        self.base, self.macros, self.actions = base, macros, actions
+
+    def predict_action(self, action: str, entities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        which = self.macros if action in self.macros.actions else self.base
+        return which.predict_action(action, entities)
 
 
 #: Planner config keys that belong to the macros, not to the search strategy.

@@ -48,7 +48,8 @@ def plan(model: Predictor, entity: np.ndarray, goal_cfg: Mapping[str, Any], plan
     result = strategy.plan(model, np.asarray(entity, dtype=np.float64), goal, recorder=recorder)
     if tracker is not None:
         metrics = {"found": float(result.found), "depth": float(len(result.steps)),
-                   "nodes_expanded": float(result.nodes_expanded), "seconds": result.seconds}
+                   "nodes_expanded": float(result.nodes_expanded), "seconds": result.seconds,
+                   "budget_exhausted": float(bool(result.stats.get("truncated")))}
         if result.found:
             metrics["goal_distance"] = result.goal_distance
         tracker.log_metrics(metrics, prefix="plan/")
@@ -61,6 +62,7 @@ def plan_to_dict(plan: Plan, layout: FeatureLayout) -> dict[str, Any]:
     ``total_effect`` lists every non-scanner feature by name and ``scan_changed`` counts
     the scanner features the plan changes by more than 2 % of their maximum change (the
     full scan effect is too long for a summary). ``goal_distance`` is null when not found.
+    ``status`` and ``message`` say how the search ended (:func:`plan_status`).
     """
     out: dict[str, Any] = {
         "found": plan.found,
@@ -70,13 +72,25 @@ def plan_to_dict(plan: Plan, layout: FeatureLayout) -> dict[str, Any]:
         "goal_distance": plan.goal_distance if math.isfinite(plan.goal_distance) else None,
         "nodes_expanded": plan.nodes_expanded,
         "seconds": plan.seconds,
+        **plan_status(plan),
     }
     if plan.total_effect is not None:
         total = np.asarray(plan.total_effect, dtype=np.float64)
         scan = layout.group_mask("scanner")
         out["total_effect"] = {layout.name(int(i)): float(total[i]) for i in np.flatnonzero(~scan)}
         out["scan_changed"] = int((np.abs(total[scan]) > CHANGED * layout.max_change[scan]).sum())
-    for key in ("strategy", "expanded_per_depth", "model_calls", "plans_found", "truncated"):
+    for key in ("strategy", "expanded_per_depth", "model_calls", "plans_found", "truncated", "noops", "merged",
+                "node_budget", "state_features"):
         if key in plan.stats:
             out[key] = plan.stats[key]
     return out
+
+
+def plan_status(plan: Plan) -> dict[str, str]:
+    """``{"status": ..., "message": ...}``: ``found``, ``no_plan`` (every plan up to the
+    planner's depth was tried) or ``budget_exhausted`` (the node budget stopped the search,
+    "budget exhausted after N nodes at depth d"), with the planner's one-line message. A
+    planner that does not report them gets ``found``/``no_plan`` from ``plan.found``."""
+    status = str(plan.stats.get("status") or ("found" if plan.found else "no_plan"))
+    default = f"plan of {len(plan.steps)} actions" if plan.found else "no plan"
+    return {"status": status, "message": str(plan.stats.get("message") or default)}

@@ -28,7 +28,7 @@ from affexp.execution.executor import Executor
 from affexp.execution.goal_files import GoalConfigs
 from affexp.execution.outcomes import SuccessCriteria, judge
 from affexp.execution.replanning import make_replanner
-from affexp.execution.results import FIELDS, read_results
+from affexp.execution.results import ADDED_FIELDS, FIELDS, read_results
 from affexp.recording import Recorder
 from affexp.stages.collect import collect
 from affexp.stages.evaluate import evaluate, format_results_table
@@ -206,7 +206,9 @@ def test_evaluate_sample_plans_writes_every_field_and_logs(kinematic, tmp_path):
     results = read_results(out["results_file"])
     assert results == out["results"] and len(results) == 12
     for r in results:
-        assert set(FIELDS) <= set(r)
+        assert set(FIELDS) <= set(r) and set(ADDED_FIELDS) <= set(r)
+        assert r["plan_status"] == ("found" if r["plan_found"] else "no_plan")
+        assert r["plan_message"].startswith("plan of" if r["plan_found"] else "no plan within depth 5")
         assert r["goal"] in ("advance", "approach", "lift", "stack")
         assert len(r["predicted"]) == len(r["plan"])
         assert r["executed"] == r["plan_found"]
