@@ -208,7 +208,7 @@ def test_evaluate_sample_plans_writes_every_field_and_logs(kinematic, tmp_path):
     for r in results:
         assert set(FIELDS) <= set(r) and set(ADDED_FIELDS) <= set(r)
         assert r["plan_status"] == ("found" if r["plan_found"] else "no_plan")
-        assert r["plan_message"].startswith("plan of" if r["plan_found"] else "no plan within depth 5")
+        assert r["plan_message"].startswith("plan of" if r["plan_found"] else f"no plan within depth {cfg.planner.max_depth}")
         assert r["goal"] in ("advance", "approach", "lift", "stack")
         assert len(r["predicted"]) == len(r["plan"])
         assert r["executed"] == r["plan_found"]
