@@ -72,8 +72,8 @@ def _rate(values: list[bool]) -> float:
 
 def summary_metrics(results: Sequence[Mapping[str, Any]]) -> dict[str, float]:
     """Per goal (and ``all``): plan-found rate, searches stopped by the node budget,
-    ground-truth success rate of executed plans, monitor detections (and how they compare with the ground truth), replans; with
-    replanning, the success rate without it too."""
+    ground-truth success rate of executed plans, monitor detections (and how they compare
+    with the ground truth), replans; with replanning, the success rate without it too."""
     groups: dict[str, list[Mapping[str, Any]]] = {"all": list(results)}
     for r in results:
         groups.setdefault(str(r["goal"]), []).append(r)

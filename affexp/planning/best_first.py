@@ -33,9 +33,12 @@ import numpy as np
 from affexp.errors import ConfigError
 from affexp.planning import expansion as ex
 from affexp.planning.base import MERGE_TOLERANCE, NOOP_TOLERANCE, BudgetedSearch
-from affexp.planning.bounds import step_bounds
+from affexp.planning.bounds import StepBounds, step_bounds
+from affexp.planning.budget import NodeBudget
 from affexp.planning.frontier import MergeTable
 from affexp.planning.goals import Goal
+from affexp.planning.states import SearchSpace
+from affexp.planning.tree import SearchTree
 from affexp.planning.visual import log_search_tree
 from affexp.protocols import Predictor
 from affexp.recording import Recorder
@@ -103,7 +106,8 @@ class BestFirstSearch(BudgetedSearch):
 class _AStar:
     """One best-first search: the open list, the merge table and the counters."""
 
-    def __init__(self, strategy: BestFirstSearch, space, tree, bounds, budget):
+    def __init__(self, strategy: BestFirstSearch, space: SearchSpace, tree: SearchTree, bounds: StepBounds,
+                 budget: NodeBudget):
         self.space, self.tree, self.bounds, self.budget = space, tree, bounds, budget
         self.max_depth, self.w = strategy.max_depth, float(strategy.weight)
         self.heap: list[tuple[float, int]] = []
@@ -162,7 +166,7 @@ class _AStar:
                 self.pruned += 1
         return batch
 
-    def _drop(self, nodes) -> None:
+    def _drop(self, nodes: list[tuple[int, np.ndarray, np.ndarray, int, float]]) -> None:
         for nid, _, _, g, h in nodes:
             self.open.pop(nid, None)
             self.dropped_gh = min(self.dropped_gh, g + h)
@@ -177,7 +181,7 @@ class _AStar:
         self._drop([(nid, *self.open[nid]) for _, nid in live if nid not in kept])
         self.heap = keep                # a sorted list is a heap
 
-    def _expand(self, batch) -> None:
+    def _expand(self, batch: list[tuple[int, np.ndarray, np.ndarray, int, float]]) -> None:
         space, tree = self.space, self.tree
         ids = np.array([b[0] for b in batch], dtype=np.int64)
         depth = np.array([b[3] for b in batch], dtype=np.int64)

@@ -13,8 +13,8 @@ best is again the shallowest (thesis 7.3.2), so both modes return the same plan.
 By default the states are compact, no-op steps are not expanded and equal states are
 merged (:mod:`affexp.planning.states`); with ``compact``, ``prune_noops`` and
 ``merge_states`` off this is Algorithm 1 as written. The search expands at most the node
-budget (:mod:`affexp.planning.budget`), level by level in queue order - exactly the nodes
-Algorithm 1 with a node counter would expand - and then stops with
+budget (:mod:`affexp.planning.budget`): level by level, each level in Algorithm 1's queue
+order, so that it expands what Algorithm 1 with a node counter would, and then stops with
 ``stats['status'] = 'budget_exhausted'``.
 """
 
@@ -29,6 +29,8 @@ from affexp.planning import expansion as ex
 from affexp.planning.base import MERGE_TOLERANCE, NOOP_TOLERANCE, BudgetedSearch
 from affexp.planning.frontier import Level, MergeTable
 from affexp.planning.goals import Goal
+from affexp.planning.states import SearchSpace
+from affexp.planning.tree import SearchTree
 from affexp.planning.visual import log_search_tree
 from affexp.protocols import Predictor
 from affexp.recording import Recorder
@@ -132,7 +134,7 @@ class BreadthFirstSearch(BudgetedSearch):
                          max_depth=self.max_depth, stats=stats, exhausted=exhausted)
 
 
-def _admit(level: Level, table: MergeTable, space, tree, kids: ex.Expansion) -> int:
+def _admit(level: Level, table: MergeTable, space: SearchSpace, tree: SearchTree, kids: ex.Expansion) -> int:
     """Add the candidate children of ``kids`` to ``level`` (merging equal states); returns
     how many of them, or of the nodes already there, will not be expanded."""
     nodes = kids.ids[kids.candidates]
