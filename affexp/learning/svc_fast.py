@@ -78,6 +78,17 @@ def _prepare(svc: SVC) -> _Prepared:
     return out
 
 
+def _standardise(scaler: StandardScaler, z: np.ndarray) -> np.ndarray:
+    """``scaler.transform(z)`` - the same subtraction and division on a copy - without
+    scikit-learn's per-call input validation (a fifth of a search's time at thesis size)."""
+    z = np.array(z, dtype=np.float64)
+    if scaler.with_mean:
+        z -= scaler.mean_
+    if scaler.with_std:
+        z /= scaler.scale_
+    return z
+
+
 def fast_predict(clf: Any, X: np.ndarray) -> np.ndarray | None:
     """``clf.predict(X)`` for a fitted ``[StandardScaler ->] SVC(kernel="rbf")``, else None.
 
@@ -95,7 +106,7 @@ def fast_predict(clf: Any, X: np.ndarray) -> np.ndarray | None:
     for lo in range(0, len(X), _ROWS):
         z = np.asarray(X[lo:lo + _ROWS], dtype=np.float64)
         if scaler is not None:
-            z = scaler.transform(z)
+            z = _standardise(scaler, z)
         d = (z * z).sum(axis=1)[:, None] - 2.0 * (z @ prep.sv.T) + prep.sv_norm[None, :]
         k = np.exp(-prep.gamma * np.maximum(d, 0.0))
         # part[c][:, r]: class c's support vectors against coefficient row r
