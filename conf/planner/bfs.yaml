@@ -18,8 +18,9 @@ mode: first
 max_nodes: 10000
 # The memory budget of the search's own states, tree and temporaries (not the model). Checked
 # before the search starts: the node budget is lowered to what fits, so that no max_depth or
-# max_nodes can exhaust memory. 512 MB holds ~18 000 compact thesis-size nodes (3 200 features)
-# or ~1 800 full 35 103-feature ones, and keeps a job with the loaded model under 1 GB.
+# max_nodes can exhaust memory. 512 MB holds 16 400 compact thesis-size nodes (3 200 features)
+# or 1 660 full 35 103-feature ones (more than the 781 of a full depth-5 tree), and keeps a
+# job with the loaded thesis model (~330 MB) under 1 GB.
 max_memory_mb: 512
 # Most nodes per model call; null: as many as fit in 64 MB of temporaries (or an eighth of
 # max_memory_mb). Only a memory or latency knob: the plan does not depend on it.

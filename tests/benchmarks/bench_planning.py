@@ -35,7 +35,7 @@ import yaml
 from affexp.planning import Goal
 from affexp.planning.best_first import BestFirstSearch
 from affexp.planning.bfs import BreadthFirstSearch
-from timing import timed
+from timing import timed_cpu
 
 ROOT = Path(__file__).resolve().parents[2]
 GOALS = ROOT / "conf" / "goal"
@@ -162,27 +162,30 @@ def bench_depth5(model, scenes, repeats: int) -> list[str]:
     empty, rows = [], []
     for name, goal_name, e in scenes:
         goal = goal_of(goal_name, model.layout)
-        (acts, ids, n_old), t_old = timed(lambda: full_entity_bfs(model, e, goal, 5), repeats)
-        cells, times = [], [t_old]
+        (acts, ids, n_old), t_old, c_old = timed_cpu(lambda: full_entity_bfs(model, e, goal, 5), repeats)
+        cells, times, cpu = [], [t_old], [c_old]
         for label, s in variants:
-            plan, t = timed(lambda: s.plan(model, e, goal), repeats)
+            plan, t, c = timed_cpu(lambda: s.plan(model, e, goal), repeats)
             assert (plan.actions, plan.effect_ids) == (acts, ids), f"{name}: {label} plans {plan.actions}, before {acts}"
             cells.append(f"{t:8.3f} ({plan.nodes_expanded:4d})")
             times.append(t)
-        rows.append((bool(acts), times))
+            cpu.append(c)
+        rows.append((bool(acts), times, cpu))
         if not acts:
             empty.append(name)
         print(f"  {name:24s} {t_old:6.3f} ({n_old:4d}) " + " ".join(f"{c:>19s}" for c in cells) +
               f"  {' '.join(acts) or 'no plan'}")
-    t = np.array([r[1] for r in rows])
     none = np.array([not r[0] for r in rows])
     print("  same plans from all four on every scene")
-    for label, sel in (("no plan (exhaustive)", none), ("plan found", ~none)):
-        if sel.any():
-            m = t[sel].mean(axis=0)
-            print(f"  {label:22s}: mean before {m[0]:.3f} s, switches off {m[1]:.3f} s, bfs {m[2]:.3f} s "
-                  f"(x{m[0] / m[2]:.0f} faster, slowest {t[sel, 2].max():.3f} s), best_first {m[3]:.3f} s "
-                  f"(x{m[0] / m[3]:.0f})")
+    for what, col in (("wall", 1), ("CPU", 2)):
+        t = np.array([r[col] for r in rows])
+        for label, sel in (("no plan (exhaustive)", none), ("plan found", ~none)):
+            if sel.any():
+                m = t[sel].mean(axis=0)
+                print(f"  {what:4s} {label:20s}: mean before {m[0]:.3f} s, switches off {m[1]:.3f} s, bfs {m[2]:.3f} s "
+                      f"(x{m[0] / m[2]:.0f}; per scene x{(t[sel, 0] / t[sel, 2]).min():.0f}..x"
+                      f"{(t[sel, 0] / t[sel, 2]).max():.0f}, slowest {t[sel, 2].max():.3f} s), best_first {m[3]:.3f} s "
+                      f"(x{m[0] / m[3]:.0f})")
     return empty
 
 
