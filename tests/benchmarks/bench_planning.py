@@ -16,6 +16,9 @@ execute stage does.
 2. Peak RSS of a depth-8 search (``--deep``), each run in a fresh process, on the scenes
    without a plan (the exhaustive searches): default bfs and best_first.
 3. ``max_depth=100``: each search ends inside its node budget with the one-line message.
+
+On a shared machine, ``--threads 1`` shows how much of the time is BLAS threads waiting
+for busy cores: the searches are a series of mid-sized matrix products (the SVM kernels).
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from affexp.execution.report import plan_code
 from affexp.planning import Goal
 from affexp.planning.best_first import BestFirstSearch
 from affexp.planning.bfs import BreadthFirstSearch
@@ -144,10 +148,11 @@ def child(args: argparse.Namespace) -> None:
                       "rss_mb": peak_rss_mb(), "plan": " ".join(plan.actions)}))
 
 
-def in_child(model: Path, strategy: str, depth: int, goal: str, entity: np.ndarray, tmp: Path) -> dict:
+def in_child(model: Path, strategy: str, depth: int, goal: str, entity: np.ndarray, tmp: Path,
+             threads: list[str]) -> dict:
     np.savez(tmp, goal=goal, entity=entity)
     out = subprocess.run([sys.executable, __file__, "--model", str(model), "--child", str(tmp), "--strategy", strategy,
-                          "--depth", str(depth)], capture_output=True, text=True, check=True)
+                          "--depth", str(depth), *threads], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -189,19 +194,24 @@ def bench_depth5(model, scenes, repeats: int) -> list[str]:
     return empty
 
 
-def bench_children(model_path: Path, scenes, names: list[str], depth: int, label: str) -> None:
+def bench_children(model_path: Path, scenes, names: list[str], depth: int, label: str, threads: int | None) -> None:
     import tempfile
 
-    print(f"[{label}] max_depth={depth} on the scenes without a plan, each search in a fresh process")
+    print(f"[{label}] max_depth={depth} on the scenes without a plan at depth 5, each search in a fresh process "
+          f"(plans as letters: F forward, L/R turn, U lift, D drop; same plan from both unless a budget stopped one)")
     with tempfile.TemporaryDirectory() as tmp:
         for name, goal_name, e in scenes:
             if name not in names:
                 continue
+            got = {}
             for strategy in ("bfs", "best_first"):
-                r = in_child(model_path, strategy, depth, goal_name, e, Path(tmp) / "start.npz")
+                r = got[strategy] = in_child(model_path, strategy, depth, goal_name, e, Path(tmp) / "start.npz",
+                                             ["--threads", str(threads)] if threads else [])
                 print(f"  {name:24s} {strategy:10s} {r['s']:7.2f} s  {r['nodes']:6d} nodes  peak RSS {r['rss_mb']:6.0f} MB "
                       f"(model loaded: {r['rss0_mb']:.0f} MB, search estimate {r['estimate_mb']:.0f} MB)  {r['message']}"
-                      + (f": {r['plan']}" if r["plan"] else ""))
+                      + (f": {plan_code(r['plan'].split())}" if r["plan"] else ""))
+            if all(r["status"] != "budget_exhausted" for r in got.values()):
+                assert got["bfs"]["plan"] == got["best_first"]["plan"], f"{name}: bfs and best_first disagree"
 
 
 def main() -> None:
@@ -209,10 +219,16 @@ def main() -> None:
     parser.add_argument("--model", default=None, help="a model.affexp (default: the newest under runs/cache/learn)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--deep", type=int, default=8, help="max_depth of the peak-RSS section")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="limit BLAS to this many threads (default: the library's own, one per core)")
     parser.add_argument("--child", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--strategy", default="bfs", help=argparse.SUPPRESS)
     parser.add_argument("--depth", type=int, default=5, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.threads:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(args.threads)
     if args.child:
         child(args)
         return
@@ -221,14 +237,17 @@ def main() -> None:
     path = find_model(args.model)
     model = AffordanceModel.load(path)
     load = os.getloadavg()
+    from threadpoolctl import threadpool_info
+
+    blas = ", ".join(f"{i['internal_api']} {i['num_threads']} threads" for i in threadpool_info())
     print(f"model {path} ({model.hash}, {model.layout.n_features} features); load average {load[0]:.1f} "
-          f"on {os.cpu_count()} cores")
+          f"on {os.cpu_count()} cores; {blas}")
     scenes = sample_entities(model.layout)
     empty = bench_depth5(model, scenes, args.repeats)
     print()
-    bench_children(path, scenes, empty, args.deep, "2")
+    bench_children(path, scenes, empty, args.deep, "2", args.threads)
     print()
-    bench_children(path, scenes, empty, 100, "3")
+    bench_children(path, scenes, empty, 100, "3", args.threads)
     print(f"load average at the end {os.getloadavg()[0]:.1f}")
 
 
