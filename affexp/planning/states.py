@@ -155,7 +155,7 @@ class SearchSpace:
         if self.noop_scale is None:
             return np.zeros(len(effects), dtype=bool)
         cols = None if self.written is None else self.written[action]
-        if cols is None:
+        if cols is None or 4 * cols.size > effects.shape[1]:   # elsewhere effects are 0: test them all
             return (np.abs(effects) <= self.noop_scale).all(axis=1)
         return (np.abs(effects[:, cols]) <= self.noop_scale[cols]).all(axis=1)
 
