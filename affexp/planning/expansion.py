@@ -197,7 +197,7 @@ def finish(model: Predictor, tree: SearchTree, entity: np.ndarray, best: int | N
                     seconds=time.perf_counter() - started, stats=stats)
     steps, total = replay(model, tree, entity, best)
     stats["status"] = FOUND
-    stats["message"] = f"plan of {len(steps)} actions after {nodes_expanded} nodes" + \
+    stats["message"] = f"plan of {len(steps)} action{'' if len(steps) == 1 else 's'} after {nodes_expanded} nodes" + \
         (f"; {exhausted}, so it is the best plan found so far" if exhausted else "")
     return Plan(found=True, steps=tuple(steps), total_effect=total, goal_distance=float(tree.error[best]),
                 nodes_expanded=nodes_expanded, seconds=time.perf_counter() - started, stats=stats)

@@ -14,7 +14,8 @@ mode: first
 # "budget exhausted after N nodes at depth d" (stats.status: budget_exhausted), never with
 # "no plan within depth". 10 000 is 12x the complete depth-5 tree of Algorithm 1 (781
 # expansions), so thesis-depth searches never reach it, while a deep search
-# (planner.max_depth=100) with the thesis model ends in 10-15 s, at depth 9-15.
+# (planner.max_depth=100) with the thesis model ends in 1-14 s (at depth 9-15 when the
+# budget stops it), under 600 MB of RSS with the model loaded.
 max_nodes: 10000
 # The memory budget of the search's own states, tree and temporaries (not the model). Checked
 # before the search starts: the node budget is lowered to what fits, so that no max_depth or
