@@ -8,7 +8,8 @@ model in chunks (one call per action and chunk), which builds the same tree.
 ``mode: first`` stops at the first depth that holds a plan and returns the best plan of
 that depth (smallest goal error, then Algorithm 1's queue order). ``mode: all`` builds the
 whole tree to ``max_depth`` and lists every plan in ``stats['plans']``, best first; the
-best is again the shallowest (thesis 7.3.2), so both modes return the same plan.
+best is again the shallowest (thesis 7.3.2), so both modes return the same plan. (With the
+prunings on, plans that go on from a no-op step or a merged state are not listed.)
 
 By default the states are compact, no-op steps are not expanded and equal states are
 merged (:mod:`affexp.planning.states`); with ``compact``, ``prune_noops`` and

@@ -8,7 +8,8 @@ name: bfs
 max_depth: 5
 # first: stop at the shallowest depth holding a plan and return its best plan (smallest
 #        distance to the goal); all: build the whole tree to max_depth and also list every
-#        plan in the result's stats (same best plan, far more work).
+#        plan in the result's stats (same best plan, far more work; with prune_noops and
+#        merge_states on, plans that go on from a no-op step or a merged state are not listed).
 mode: first
 # The node budget: most nodes expanded. A search that reaches it stops with
 # "budget exhausted after N nodes at depth d" (stats.status: budget_exhausted), never with
