@@ -1,13 +1,15 @@
 """The Hydra app: a thin ``@hydra.main`` around :func:`run`, which tests call directly.
 
-One job = one MLflow run (resolved config as flattened params, overrides and git commit
-as tags, ``.hydra/`` as an artifact) and one rerun recording (``recording.rrd`` in the
-job's output directory, attached to the run). A job that fails ends its run as FAILED.
+One job = one MLflow run (resolved config as flattened params, ``.hydra/`` as an artifact)
+and one rerun recording (``recording.rrd`` in the job's output directory, attached to the
+run). The run is named by its overrides (``clusterer.n_clusters=10``; in a sweep, by the
+swept ones) and carries MLflow's standard source tags (``mlflow.source.git.commit``, ...)
+and the overrides as a tag. A job that fails ends its run as FAILED.
 """
 
 from __future__ import annotations
 
-import subprocess
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -17,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from affexp.errors import AffexpError
 from affexp.recording import Recorder
-from affexp.tracking import Tracker, default_tracking_uri
+from affexp.tracking import Tracker, default_tracking_uri, source_tags
 
 
 def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = None,
@@ -29,12 +31,17 @@ def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = N
     output_dir.mkdir(parents=True, exist_ok=True)
     if parent_run_id is None:
         validate_config(cfg)  # a single job with a bad config starts no MLflow run at all
+    from affexp.sweeps import job_run_name, swept_keys, swept_values
+
     uri = cfg.tracking.uri or default_tracking_uri()
-    tags = {"overrides": " ".join(overrides or []) or "(defaults)", "git_commit": _git_commit(),
-            "output_dir": str(output_dir)}
+    overrides = list(overrides or [])
+    tags = {**source_tags(), "overrides": " ".join(overrides) or "(defaults)", "output_dir": str(output_dir)}
     for group in ("simulator", "features", "clusterer", "classifier", "planner", "goal"):
         tags[group] = str(cfg[group].get("name", ""))
-    tracker = Tracker.start(uri, cfg.tracking.experiment, run_name=output_dir.name, tags=tags,
+    keys = swept_keys() if parent_run_id else None
+    if keys:
+        tags["affexp.sweep_values"] = json.dumps(swept_values(overrides, keys))
+    tracker = Tracker.start(uri, cfg.tracking.experiment, run_name=job_run_name(overrides, keys), tags=tags,
                             parent_run_id=parent_run_id)
     recorder = Recorder.disabled()
     status = "FAILED"
@@ -49,21 +56,13 @@ def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = N
             recorder = Recorder.to_file(output_dir / "recording.rrd", recording_id=tracker.run_id or output_dir.name)
         metrics = run_stages(cfg, output_dir, tracker=tracker, recorder=recorder)
         status = "FINISHED"
-        return {"run_id": tracker.run_id, "tracking_uri": uri, "output_dir": str(output_dir), **metrics}
+        return {"run_id": tracker.run_id, "experiment_id": tracker.experiment_id, "tracking_uri": uri,
+                "output_dir": str(output_dir), **metrics}
     finally:
         recorder.flush()
         if recorder.path is not None and recorder.path.exists():
             tracker.log_artifact(recorder.path, "rerun")
         tracker.end(status)
-
-
-def _git_commit() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
-                             cwd=Path(__file__).resolve().parent)
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
 
 
 @hydra.main(version_base="1.3", config_path="pkg://affexp.conf", config_name="config")

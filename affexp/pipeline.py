@@ -80,8 +80,12 @@ def collect_key(cfg: DictConfig) -> dict[str, Any]:
 
 
 def learn_key(cfg: DictConfig, dataset_hash: str) -> dict[str, Any]:
+    """Everything the model depends on, and the model file format (so that a new format never
+    finds an old file); registering it (``tracking.register_model``) is not among them."""
+    from affexp.learning.persistence import VERSION
+
     return {"dataset": dataset_hash, "learn": _plain(cfg.learn), "clusterer": _plain(cfg.clusterer),
-            "classifier": _plain(cfg.classifier), "seed": cfg.seed}
+            "classifier": _plain(cfg.classifier), "seed": cfg.seed, "model_format": VERSION}
 
 
 def _plain(node: Any, drop: tuple[str, ...] = ()) -> Any:
@@ -101,6 +105,7 @@ def run_stages(cfg: DictConfig, output_dir: Path, *, tracker: Tracker, recorder:
         dataset = _collect(cfg, tracker, recorder)
         out["dataset_hash"] = dataset.hash
         out["dataset_dir"] = str(dataset.root)
+        _log_dataset(cfg, dataset, tracker, context="training" if need_model and not inputs.get("model") else "collected")
     if need_model:
         model = _learn(cfg, dataset, tracker) if not inputs.get("model") else _load_model(inputs["model"], cfg)
         out["model_hash"] = model.hash
@@ -130,12 +135,23 @@ def _collect(cfg: DictConfig, tracker: Tracker, recorder: Recorder) -> Any:
                        recorder=recorder, progress=sys.stderr.isatty())
 
 
+def _log_dataset(cfg: DictConfig, dataset: Any, tracker: Tracker, context: str) -> None:
+    """The dataset as the run's input (``mlflow.log_input``): its hash, size and the config it came from."""
+    explicit = (cfg.get("inputs") or {}).get("dataset")
+    source = {"inputs.dataset": str(explicit)} if explicit else collect_key(cfg)
+    tracker.log_dataset("relation-instances", dataset.hash, instances=len(dataset), source=source, context=context,
+                        profile={"features": int(dataset.layout.n_features)})
+
+
 def _learn(cfg: DictConfig, dataset: Any, tracker: Tracker) -> Any:
     from affexp.stages.learn import learn
 
+    tracking = cfg.get("tracking") or {}
+    register_as = str(tracking.get("model_name") or "affexp-affordances") if tracking.get("register_model") else None
     d = stage_dir(cfg.cache_dir, "learn", learn_key(cfg, dataset.hash))
     with stage_lock(d):
-        return learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, d, tracker=tracker)
+        return learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, d, tracker=tracker,
+                     register_as=register_as)
 
 
 def _load_model(ref: str, cfg: DictConfig) -> Any:
@@ -157,8 +173,9 @@ def print_summary(result: dict[str, Any]) -> None:
         lines.append(result["model_summary"])
     if result.get("results"):
         lines.append(format_results_table(result["results"]))
-    uri = result.get("tracking_uri", "")
-    lines.append(f"MLflow run {result.get('run_id')}  (mlflow ui --backend-store-uri {uri} --host 127.0.0.1)")
+    from affexp.tracking import ui_hint
+
+    lines.append(ui_hint(result.get("tracking_uri", ""), result.get("experiment_id"), result.get("run_id")))
     rrd = Path(result.get("output_dir", ".")) / "recording.rrd"
     if rrd.exists():
         lines.append(f"rerun recording: rerun {rrd}")

@@ -5,18 +5,27 @@ in-process multiruns and parallel jobs cannot log into each other's runs. A disa
 tracker (``Tracker.disabled()``) accepts every call and does nothing.
 
 Metrics are prefixed by stage (``collect/instances``, ``learn/accuracy/move-forward``).
-The default store is SQLite under ``runs/`` (no server needed); ``MLFLOW_TRACKING_URI`` or
-``tracking.uri`` point at a real server.
+A value that does not exist in a run (an accuracy with too few instances, a rate over no
+scenarios) is logged as NaN, so every run of a stage has the same metric names.
+The default store is SQLite under ``runs/`` (no server needed), with its artifacts in
+``runs/mlartifacts/`` beside it; a store that was copied or moved with its checkout is
+re-pointed at its own artifacts before use (:func:`relocate_store`). ``MLFLOW_TRACKING_URI``
+or ``tracking.uri`` point at a real server.
 """
 
 from __future__ import annotations
 
+import getpass
+import json
 import math
 import os
+import subprocess
+import sys
 import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+from urllib.parse import urlsplit, urlunsplit
 
 from affexp.errors import ConfigError
 
@@ -49,9 +58,10 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
 class Tracker:
     """Logs to one MLflow run through ``MlflowClient`` (or nowhere, when disabled)."""
 
-    def __init__(self, client: Any | None, run_id: str | None):
+    def __init__(self, client: Any | None, run_id: str | None, experiment_id: str | None = None):
         self.client = client
         self.run_id = run_id
+        self.experiment_id = experiment_id
 
     @classmethod
     def disabled(cls) -> "Tracker":
@@ -68,13 +78,14 @@ class Tracker:
         for name in ("mlflow.store.db.utils", "alembic"):
             logging.getLogger(name).setLevel(logging.WARNING)
         check_reachable(uri)
+        relocate_store(uri)
         client = MlflowClient(tracking_uri=uri)
         exp_id = ensure_experiment(client, experiment)
         all_tags = dict(tags or {})
         if parent_run_id:
             all_tags["mlflow.parentRunId"] = parent_run_id
         run = _retry(lambda: client.create_run(exp_id, run_name=run_name, tags=all_tags))
-        return cls(client, run.info.run_id)
+        return cls(client, run.info.run_id, exp_id)
 
     @property
     def enabled(self) -> bool:
@@ -90,15 +101,20 @@ class Tracker:
         for i in range(0, len(items), 100):  # MLflow caps a batch at 100 params
             _retry(lambda chunk=items[i:i + 100]: self.client.log_batch(self.run_id, params=chunk))
 
-    def log_metrics(self, metrics: Mapping[str, float], prefix: str = "", step: int | None = None) -> None:
+    def log_metrics(self, metrics: Mapping[str, float | None], prefix: str = "", step: int | None = None) -> None:
+        """Numeric values (``None``, NaN and infinities as NaN: "absent"); other values are skipped."""
+        self.log_steps({k: {step or 0: v} for k, v in flatten(metrics).items()}, prefix=prefix)
+
+    def log_steps(self, series: Mapping[str, Mapping[int, float | None]], prefix: str = "") -> None:
+        """Metrics with a value per step: ``{"plan/expanded": {0: 1.0, 1: 5.0, ...}}``."""
         if not self.enabled:
             return
         from mlflow.entities import Metric
 
         now = int(time.time() * 1000)
-        items = [Metric(f"{prefix}{k}".replace(" ", "_"), float(v), now, step or 0)
-                 for k, v in flatten(metrics).items()
-                 if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(float(v))]
+        items = [Metric(f"{prefix}{k}".replace(" ", "_"), _metric_value(v), now, int(step))
+                 for k, steps in series.items() for step, v in steps.items()
+                 if v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))]
         for i in range(0, len(items), 1000):
             _retry(lambda chunk=items[i:i + 1000]: self.client.log_batch(self.run_id, metrics=chunk))
 
@@ -134,6 +150,20 @@ class Tracker:
             import pandas as pd
 
             self.client.log_table(self.run_id, pd.DataFrame(dict(data)), artifact_file)
+
+    def log_dataset(self, name: str, digest: str, *, instances: int, source: Mapping[str, Any],
+                    context: str = "training", profile: Mapping[str, Any] | None = None) -> None:
+        """The run's input dataset (``mlflow.log_input``): name, digest, size and the config it came from."""
+        if not self.enabled:
+            return
+        from mlflow.entities import Dataset, DatasetInput, InputTag
+
+        dataset = Dataset(name=name, digest=str(digest)[:36], source_type="code",
+                          source=json.dumps({"tags": _plain_json(source)}, sort_keys=True, default=str),
+                          profile=json.dumps({"num_instances": int(instances), "digest": str(digest),
+                                              **_plain_json(profile or {})}, sort_keys=True, default=str))
+        tags = [InputTag("mlflow.data.context", context)]
+        _retry(lambda: self.client.log_inputs(self.run_id, datasets=[DatasetInput(dataset, tags)]))
 
     def end(self, status: str = "FINISHED") -> None:
         if self.enabled:
@@ -177,12 +207,120 @@ def ensure_experiment(client: Any, name: str) -> str:
         return exp.experiment_id
 
 
+ARTIFACTS_DIR = "mlartifacts"
+
+
+def _sqlite_path(uri: str) -> Path | None:
+    return Path(uri[len("sqlite:///"):]) if uri.startswith("sqlite:///") else None
+
+
 def _artifact_root(client: Any) -> str | None:
     """Beside a SQLite store, artifacts go to ``mlartifacts/`` next to the .db file (not ./mlruns)."""
-    uri = str(getattr(client, "tracking_uri", "") or "")
-    if uri.startswith("sqlite:///"):
-        return (Path(uri[len("sqlite:///"):]).parent / "mlartifacts").resolve().as_uri()
+    db = _sqlite_path(str(getattr(client, "tracking_uri", "") or ""))
+    return (db.parent / ARTIFACTS_DIR).resolve().as_uri() if db is not None else None
+
+
+#: Columns of MLflow's SQL schema that hold artifact locations (absolute URIs).
+_LOCATION_COLUMNS = (("experiments", "artifact_location"), ("runs", "artifact_uri"),
+                     ("logged_models", "artifact_location"), ("model_versions", "source"),
+                     ("model_versions", "storage_location"))
+
+
+def relocate_store(uri: str) -> str | None:
+    """Make a copied or moved SQLite store write into its own folder; returns the old root, if moved.
+
+    MLflow stores artifact locations as absolute URIs. affexp creates its experiments with
+    ``<folder of the .db>/mlartifacts``; when such a location names another folder than the
+    store's own, the store was copied or moved with its checkout (and ``mlartifacts/`` with
+    it), and every location under the old root is rewritten to the same path under the new
+    one - so a copy reads its own artifacts and never writes into the original tree.
+    """
+    db = _sqlite_path(uri)
+    if db is None or not db.is_file():
+        return None
+    import sqlite3
+
+    new_root = (db.parent / ARTIFACTS_DIR).resolve().as_uri()
+    con = sqlite3.connect(db, timeout=60)
+    try:
+        tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        if "experiments" not in tables:
+            return None
+        old_roots = {loc for (loc,) in con.execute("SELECT artifact_location FROM experiments")
+                     if isinstance(loc, str) and loc.startswith("file://") and loc.rstrip("/").endswith("/" + ARTIFACTS_DIR)
+                     and loc.rstrip("/") != new_root}
+        with con:
+            for old in sorted(old_roots):
+                old = old.rstrip("/")
+                for table, column in _LOCATION_COLUMNS:
+                    if table in tables and column in {r[1] for r in con.execute(f"PRAGMA table_info({table})")}:
+                        con.execute(f"UPDATE {table} SET {column} = ? || substr({column}, ?) "  # noqa: S608 - fixed names
+                                    f"WHERE {column} = ? OR substr({column}, 1, ?) = ?",
+                                    (new_root, len(old) + 1, old, len(old) + 1, old + "/"))
+    finally:
+        con.close()
+    if old_roots:
+        print(f"affexp: the MLflow store {db} was copied or moved; its artifact locations now point into "
+              f"{db.parent / ARTIFACTS_DIR} instead of {', '.join(sorted(old_roots))}", file=sys.stderr)
+        return sorted(old_roots)[0]
     return None
+
+
+# ------------------------------------------------------------ tags and hints
+def source_tags(entry_point: str = "affexp") -> dict[str, str]:
+    """MLflow's standard source tags: user, source name and type, git commit of affexp's checkout."""
+    tags = {"mlflow.user": _user(), "mlflow.source.type": "LOCAL", "mlflow.source.name": entry_point}
+    commit = _git(["rev-parse", "HEAD"])
+    if commit:
+        tags["mlflow.source.git.commit"] = commit
+        if _git(["status", "--porcelain", "--untracked-files=no"]):
+            tags["affexp.git_dirty"] = "true"
+    return tags
+
+
+def _user() -> str:
+    try:
+        return getpass.getuser()
+    except Exception:  # noqa: BLE001 - no user name in some containers
+        return "unknown"
+
+
+def _git(args: list[str]) -> str:
+    try:
+        out = subprocess.run(["git", *args], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip() if out.returncode == 0 else ""
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
+def ui_hint(uri: str, experiment_id: str | None, run_id: str | None) -> str:
+    """Where to look at a run, right for the kind of tracking URI it went to."""
+    run = f"#/experiments/{experiment_id}/runs/{run_id}" if experiment_id and run_id else ""
+    scheme = urlsplit(uri).scheme
+    if scheme in ("http", "https"):
+        return f"MLflow run {run_id}: {uri.rstrip('/')}/{run}"
+    if scheme.startswith("databricks"):
+        return f"MLflow run {run_id} in the Databricks workspace ({_hide_password(uri)})"
+    store = uri if scheme else Path(uri).resolve().as_uri()  # a plain path is a file store
+    serve = f"mlflow ui --backend-store-uri {_hide_password(store)} --host 127.0.0.1 --port 5000"
+    return f"MLflow run {run_id}: {serve}, then open http://127.0.0.1:5000/{run}"
+
+
+def _hide_password(uri: str) -> str:
+    parts = urlsplit(uri)
+    if parts.password:
+        netloc = f"{parts.username}:***@{parts.hostname}" + (f":{parts.port}" if parts.port else "")
+        return urlunsplit(parts._replace(netloc=netloc))
+    return uri
+
+
+def _metric_value(v: float | None) -> float:
+    return float(v) if v is not None and math.isfinite(float(v)) else math.nan
+
+
+def _plain_json(d: Mapping[str, Any]) -> dict[str, Any]:
+    return json.loads(json.dumps(dict(d), default=str))
 
 
 def _param_str(v: Any) -> str:

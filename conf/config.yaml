@@ -26,7 +26,8 @@ cache_dir: ${oc.env:AFFEXP_CACHE,${hydra:runtime.cwd}/runs/cache}
 
 # Explicit earlier outputs to use instead of running (or finding in cache_dir) the stage:
 # dataset - a collect stage folder; model - a model.affexp file, a learn stage folder, an
-# MLflow run id (its "model" artifacts), runs:/<run id>[/<path>] or models:/<name>/<version>.
+# MLflow model folder, an MLflow run id, runs:/<run id>/model, models:/<name>/<version>,
+# models:/<name>@<alias> or models:/<model id> (the same URIs mlflow.pyfunc.load_model takes).
 inputs:
   dataset: null
   model: null
@@ -35,6 +36,11 @@ tracking:
   # null -> $MLFLOW_TRACKING_URI if set, else sqlite:///<cwd>/runs/mlflow.db (embedded, no server).
   uri: null
   experiment: affexp
+  # Register the model the learn stage logs as a new version of model_name in the MLflow
+  # model registry (models:/<model_name>/<version>). A flag of the job, not of the model:
+  # it is not part of the learn stage's cache key, so flipping it never refits.
+  register_model: false
+  model_name: affexp-affordances
 
 recording:
   # One rerun .rrd per job in its output directory, attached to the MLflow run.

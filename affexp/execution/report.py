@@ -94,13 +94,46 @@ def summary_metrics(results: Sequence[Mapping[str, Any]]) -> dict[str, float]:
         m["monitor_true_alarms"] = float(sum(bool(x["detections"]) and not x["success"] for x in runs))
         m["monitor_false_alarms"] = float(sum(bool(x["detections"]) and bool(x["success"]) for x in runs))
         m["monitor_missed"] = float(sum(not x["detections"] and not x["success"] for x in runs))
+        # Always present (NaN when no scenario states an expectation / without replanning),
+        # so that every run has the same metric names.
         expected = [r for r in rs if r.get("expect_plan") is not None]
-        if expected:
-            m["plan_expectation_rate"] = _rate([r["plan_found"] == r["expect_plan"] for r in expected])
+        m["plan_expectation_rate"] = _rate([r["plan_found"] == r["expect_plan"] for r in expected])
         base = [r["without_replan"] for r in judged if r.get("without_replan")]
-        if base:
-            m["success_rate_without_replan"] = _rate([bool(b["success"]) for b in base])
+        m["success_rate_without_replan"] = _rate([bool(b["success"]) for b in base])
         out.update({f"{goal}/{k}": v for k, v in m.items()})
+    return out
+
+
+def step_metrics(results: Sequence[Mapping[str, Any]]) -> dict[str, dict[int, float]]:
+    """Sequences as MLflow steps: per scenario index (``scenario/success``, ``scenario/nodes_expanded``,
+    ...; NaN where a value does not exist) and, per goal and ``all``, the nodes expanded at each
+    search depth (``<goal>/nodes_expanded_per_depth``)."""
+    nan = math.nan
+    out: dict[str, dict[int, float]] = {}
+    for r in results:
+        i = int(r["index"])
+        found = bool(r["plan_found"])
+        values = {
+            "plan_found": float(found),
+            "plan_length": float(len(r.get("plan") or [])) if found else nan,
+            "nodes_expanded": float(r.get("nodes_expanded") or 0),
+            "goal_distance": r["goal_distance"] if found and r.get("goal_distance") is not None else nan,
+            "executed": float(bool(r.get("executed"))),
+            "success": nan if r.get("success") is None else float(bool(r["success"])),
+            "detections": float(len(r.get("detections") or [])) if r.get("executed") else nan,
+            "replans": float(r.get("replans") or 0),
+            "plan_seconds": float((r.get("timings") or {}).get("plan_s", nan)),
+        }
+        for k, v in values.items():
+            out.setdefault(f"scenario/{k}", {})[i] = v
+    for goal in ["all", *dict.fromkeys(str(r["goal"]) for r in results)]:
+        per_depth: dict[int, float] = {}
+        for r in results:
+            if goal in ("all", str(r["goal"])):
+                for d, n in enumerate(r.get("expanded_per_depth") or []):
+                    per_depth[d] = per_depth.get(d, 0.0) + float(n)
+        if per_depth:
+            out[f"{goal}/nodes_expanded_per_depth"] = per_depth
     return out
 
 

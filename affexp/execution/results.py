@@ -80,6 +80,7 @@ def build_result(index: int, scenario: Scenario, goal: str, seed: int, plan: Pla
         "meta": dict(scenario.meta),
         "plan_found": bool(plan.found), "plan": plan.actions, "predicted": [int(i) for i in plan.effect_ids],
         "goal_distance": plan.goal_distance, "nodes_expanded": int(plan.nodes_expanded),
+        "expanded_per_depth": [int(n) for n in plan.stats.get("expanded_per_depth", [])],
     }
     d.update(execution_fields(start, execution, outcome))
     d["without_replan"] = None if without_replan is None else execution_fields(start, *without_replan)

@@ -151,30 +151,36 @@ class AffordanceModel:
         return low, high
 
     # ----------------------------------------------------------- persistence
+    #: The ``kind`` of an affordance model file (see :mod:`affexp.learning.persistence`).
+    FILE_KIND = "affordances"
+
     def _state(self) -> dict[str, Any]:
         return {"layout": self.layout.to_dict(), "models": list(self.models.values()), "report": self.report}
 
     @cached_property
-    def _payload(self) -> bytes:
-        return persistence.dumps(self._state())
+    def _encoded(self) -> persistence.Encoded:
+        return persistence.encode(self._state(), dataclass_types=(ActionModel,))
+
+    @cached_property
+    def _content_hash(self) -> str:
+        return self._encoded.hash
 
     @property
     def hash(self) -> str:
         """Short content hash: equal for models fitted on the same data with the same seed."""
-        return persistence.content_hash(self._payload)[:16]
+        return self._content_hash[:16]
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        persistence.write(path, self._payload, {"layout_fingerprint": self.layout.fingerprint,
-                                                "actions": list(self.actions)})
-        return path
+        """Write the model file (no pickle: see :mod:`affexp.learning.persistence`)."""
+        return persistence.write(path, self._encoded, kind=self.FILE_KIND,
+                                 header={"layout_fingerprint": self.layout.fingerprint, "actions": list(self.actions)})
 
     @classmethod
     def load(cls, path: str | Path, layout: FeatureLayout | None = None) -> "AffordanceModel":
         """Load a saved model; with ``layout``, refuse one learned on a different feature layout."""
-        header, payload, state = persistence.read(path)
+        header, state, content_hash = persistence.read(path, kind=cls.FILE_KIND, dataclass_types=(ActionModel,))
         model = cls(FeatureLayout.from_dict(state["layout"]), {m.action: m for m in state["models"]}, state["report"])
-        model.__dict__["_payload"] = payload  # the hash is that of the file's bytes
+        model.__dict__["_content_hash"] = content_hash  # the hash is that of the file's content
         if header.get("layout_fingerprint") != model.layout.fingerprint:
             raise DataError(f"model file {path} has an inconsistent layout fingerprint; re-run the learn stage")
         if layout is not None:

@@ -37,8 +37,6 @@ class LearnSettings:
     relieff: ReliefSettings = field(default_factory=ReliefSettings)
     holdout: float = 0.25
     cv_folds: int = 0
-    register_model: bool = False
-    model_name: str = "affexp-affordances"
 
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, Any] | None) -> "LearnSettings":
@@ -50,6 +48,9 @@ class LearnSettings:
             raise ConfigError(f"learn settings must be a mapping, got {d!r}")
         known = {f for f in cls.__dataclass_fields__}
         extra = sorted(set(d) - known)
+        if set(extra) & {"register_model", "model_name"}:
+            raise ConfigError("learn.register_model and learn.model_name are now tracking.register_model and "
+                              "tracking.model_name (registering is a flag of the job, not of the model)")
         if extra:
             raise ConfigError(f"unknown learn setting(s) {extra}; known: {sorted(known)}")
         rel = d.get("relieff") or {}
@@ -70,8 +71,6 @@ class LearnSettings:
             relieff=ReliefSettings(**{k: int(v) for k, v in rel.items()}),
             holdout=float(d.get("holdout", 0.25)),
             cv_folds=int(d.get("cv_folds", 0)),
-            register_model=bool(d.get("register_model", False)),
-            model_name=str(d.get("model_name", "affexp-affordances")),
         )
         out.validate()
         return out

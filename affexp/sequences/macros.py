@@ -105,27 +105,36 @@ class MacroSet:
     def names(self) -> tuple[str, ...]:
         return tuple(self.macros)
 
+    FILE_KIND = "macros"
+
     @cached_property
-    def _payload(self) -> bytes:
-        return persistence.dumps({"layout": self.layout.to_dict(), "macros": list(self.macros.values())})
+    def _encoded(self) -> persistence.Encoded:
+        state = {"layout": self.layout.to_dict(), "macros": list(self.macros.values())}
+        return persistence.encode(state, dataclass_types=(Macro, ActionModel))
+
+    @cached_property
+    def _content_hash(self) -> str:
+        return self._encoded.hash
 
     @property
     def hash(self) -> str:
-        return persistence.content_hash(self._payload)[:16]
+        return self._content_hash[:16]
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        persistence.write(path, self._payload, {"layout_fingerprint": self.layout.fingerprint, "kind": "macros",
-                                                "macros": list(self.names)})
-        return path
+        return persistence.write(path, self._encoded, kind=self.FILE_KIND,
+                                 header={"layout_fingerprint": self.layout.fingerprint, "macros": list(self.names)})
 
     @classmethod
     def load(cls, path: str | Path) -> "MacroSet":
-        header, payload, state = persistence.read(path)
-        if header.get("kind") != "macros":
-            raise DataError(f"{path} is a model file but not a macro file; point planner.macro_file at macros.affexp")
+        try:
+            _, state, content_hash = persistence.read(path, kind=cls.FILE_KIND, dataclass_types=(Macro, ActionModel))
+        except DataError as exc:
+            if "not 'macros'" in str(exc):
+                raise DataError(f"{path} is a model file but not a macro file; point planner.macros at "
+                                f"macros.affexp") from None
+            raise
         out = cls(FeatureLayout.from_dict(state["layout"]), state["macros"])
-        out.__dict__["_payload"] = payload  # the hash is that of the file's bytes
+        out.__dict__["_content_hash"] = content_hash  # the hash is that of the file's content
         return out
 
     def metrics(self) -> dict[str, float]:

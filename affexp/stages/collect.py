@@ -106,24 +106,27 @@ def _run(fn: Any, jobs: Sequence[Any], cfg: CollectConfig, total: int, initial: 
 
 
 def _report(tracker: Tracker, dataset: Dataset, results: Sequence[ChunkResult], seconds: float,
-            extra: Mapping[str, float]) -> dict[str, float]:
+            extra: Mapping[str, float]) -> dict[str, float | None]:
     m = dataset.manifest
-    metrics: dict[str, float] = {"instances": len(dataset), "settings": m["n_settings"], "dropped": m["dropped_total"],
-                                 "resamples": m["resamples"], "features": m["n_features"], **extra}
-    for action, n in m["counts"].items():
-        metrics[f"instances/{action}"] = n
-    for action, n in m["dropped"].items():
-        metrics[f"dropped/{action}"] = n
+    # The same names in every run: what a cached or fully resumed collection did not
+    # measure is None (logged as NaN).
+    metrics: dict[str, float | None] = {
+        "instances": len(dataset), "settings": m["n_settings"], "dropped": m["dropped_total"],
+        "resamples": m["resamples"], "features": m["n_features"], "resumed_chunks": None, "repaired_chunks": None,
+        "workers": None, "finalize_seconds": None, **extra}
+    for action in {**m["counts"], **m["dropped"]}:
+        metrics[f"instances/{action}"] = m["counts"].get(action, 0)
+        metrics[f"dropped/{action}"] = m["dropped"].get(action, 0)
     new = sum(sum(r.instances.values()) for r in results)
-    if results and seconds > 0:
-        metrics["instances_per_s"] = new / seconds
-        metrics["seconds"] = seconds
-        t = Timings()
-        for r in results:
-            t.add(r.timings)
-        for k, v in t.as_dict().items():
-            metrics[f"worker_seconds/{k}"] = v
-        metrics["worker_cpu_seconds"] = sum(r.cpu_seconds for r in results)
+    measured = bool(results) and seconds > 0
+    metrics["instances_per_s"] = new / seconds if measured else None
+    metrics["seconds"] = seconds if measured else None
+    t = Timings()
+    for r in results:
+        t.add(r.timings)
+    for k, v in t.as_dict().items():
+        metrics[f"worker_seconds/{k}"] = v if measured else None
+    metrics["worker_cpu_seconds"] = sum(r.cpu_seconds for r in results) if measured else None
     tracker.log_metrics(metrics, prefix="collect/")
     tracker.log_artifact(dataset.root / MANIFEST, "collect")
     return metrics

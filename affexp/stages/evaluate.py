@@ -6,7 +6,9 @@ when executing - run the plan with monitoring (and replanning if ``execute.repla
 judge the outcome from the simulator's ground truth with the goal's ``success:``
 criteria. Writes ``results.jsonl`` (see ``docs/results_format.md``) into the job's output
 directory, logs per-goal summary metrics (``execute/<goal>/...``, or ``plan/...`` when
-only planning), the results table and a figure to MLflow, and the executions to rerun.
+only planning), per-scenario values as steps (``execute/scenario/success`` at step = the
+scenario's index) and the nodes expanded per search depth (steps = depths), the results
+table and a figure to MLflow, and the executions to rerun.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from affexp.execution.outcomes import Outcome, SuccessCriteria, judge
 from affexp.execution.recording import ExecutionRecorder
 from affexp.execution.replanning import make_replanner
 from affexp.execution.report import (format_results_table, grid_figure, is_grid, results_table,
-                                     scenarios_figure, summary_metrics)
+                                     scenarios_figure, step_metrics, summary_metrics)
 from affexp.execution.results import build_result, write_results
 from affexp.execution.scenarios import Scenario, load_scenarios
 from affexp.execution.settings import ExecuteSettings
@@ -165,6 +167,7 @@ def _log(tracker: Tracker, stage: str, results: list[dict[str, Any]], metrics: M
          output_dir: Path, robot: RobotSpec) -> None:
     """Metrics, table, figure(s) and the results file to MLflow; the figures also next to the results."""
     tracker.log_metrics(metrics, prefix=f"{stage}/")
+    tracker.log_steps(step_metrics(results), prefix=f"{stage}/")
     tracker.log_table(results_table(results), f"{stage}/results_table.json")
     tracker.log_artifact(path, stage)
     figures = {"scenarios": scenarios_figure(results, (robot.length, robot.width), magnet_x=robot.magnet_x)}

@@ -1,9 +1,12 @@
 """The learn stage: a dataset of relation instances -> a saved, logged AffordanceModel.
 
-``out_dir`` is this stage's cache directory (keyed by the dataset hash and the learn,
-clusterer and classifier configs and seed). If it already holds a complete model, the
-model is loaded (its content hash and feature layout checked) instead of refitted; either
-way its metrics, figures and file are logged to the job's MLflow run.
+``out_dir`` is this stage's cache directory (keyed by the dataset hash, the learn,
+clusterer and classifier configs, the seed and the model file format). If it already holds
+a complete model, the model is loaded (its content hash and feature layout checked) instead
+of refitted; either way its metrics, figures and the model are logged to the job's MLflow
+run - the model as an MLflow model (``runs:/<run id>/model``, see
+:mod:`affexp.learning.mlflow_flavor`), registered as a new version of a registered model
+when the job asks for it (``tracking.register_model``, not part of the cache key).
 """
 
 from __future__ import annotations
@@ -14,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from affexp.learning import figures
-from affexp.learning.fit import fit_affordance_model
+from affexp.learning import figures, mlflow_flavor
+from affexp.learning.fit import STEPS, fit_affordance_model
 from affexp.learning.model import AffordanceModel
 from affexp.learning.settings import LearnSettings
 from affexp.stages.cache import is_complete, mark_complete
@@ -37,11 +40,12 @@ def object_positions(dataset: Any) -> tuple[np.ndarray, np.ndarray] | None:
     return np.asarray(pos, dtype=float), np.asarray(box)
 
 
-def log_model(model: AffordanceModel, path: Path, tracker: Tracker, *, positions: Any = None,
-              register_as: str | None = None) -> None:
-    """Metrics (``learn/...``), report, class sizes, figures and the model file."""
+def log_model(model: AffordanceModel, tracker: Tracker, *, positions: Any = None, example: Any = None,
+              register_as: str | None = None) -> dict[str, str]:
+    """Metrics (``learn/...``), report, class sizes, figures and the MLflow model (registered
+    as a new version of ``register_as`` if given); returns :func:`mlflow_flavor.log_model`'s ids."""
     if not tracker.enabled:
-        return
+        return {}
     tracker.log_metrics(model.metrics(), prefix="learn/")
     tracker.log_dict(model.report, "learn/report.json")
     tracker.log_table({"action": [a for a in model.actions for _ in range(model[a].n_classes)],
@@ -55,28 +59,18 @@ def log_model(model: AffordanceModel, path: Path, tracker: Tracker, *, positions
         for a in model.actions:
             tracker.log_figure(figures.effect_classes(model, a, positions=pos, boxes=box),
                                f"learn/effect_classes_{a}.png")
-    tracker.log_artifact(path, "model")
-    if register_as:
-        register_model(tracker, register_as)
-
-
-def register_model(tracker: Tracker, name: str) -> str:
-    """Register the run's ``model`` artifact as a new version of ``name``; returns the version."""
-    from mlflow.exceptions import MlflowException
-
-    try:
-        tracker.client.create_registered_model(name)
-    except MlflowException as exc:
-        if getattr(exc, "error_code", "") != "RESOURCE_ALREADY_EXISTS":
-            raise
-    version = tracker.client.create_model_version(name, source=f"runs:/{tracker.run_id}/model", run_id=tracker.run_id)
-    tracker.set_tags({"learn.registered_model": f"{name}/{version.version}"})
-    return str(version.version)
+    info = mlflow_flavor.log_model(model, tracker, example=example, registered_model_name=register_as)
+    tags = {"learn.model_id": info["model_id"], "learn.model_uri": info["model_uri"]}
+    if info["registered"]:
+        tags["learn.registered_model"] = info["registered"]
+    tracker.set_tags(tags)
+    return info
 
 
 def learn(dataset: Any, settings: Mapping[str, Any], clusterer_cfg: Mapping[str, Any], classifier_cfg: Mapping[str, Any],
-          seed: int, out_dir: Path, *, tracker: Tracker) -> AffordanceModel:
-    """Fit (or reuse) the affordance model of ``dataset`` and log it."""
+          seed: int, out_dir: Path, *, tracker: Tracker, register_as: str | None = None) -> AffordanceModel:
+    """Fit (or reuse) the affordance model of ``dataset`` and log it (registered as a new
+    version of ``register_as``, if given)."""
     s = LearnSettings.from_mapping(settings)
     out_dir = Path(out_dir)
     path = out_dir / MODEL_FILE
@@ -88,10 +82,10 @@ def learn(dataset: Any, settings: Mapping[str, Any], clusterer_cfg: Mapping[str,
                                      clusterer=clusterer_cfg, classifier=classifier_cfg, settings=s, seed=int(seed))
         model.save(path)
     tracker.set_tags({"learn.cached": str(cached).lower(), "learn.model_hash": model.hash})
-    if model.timings:
-        tracker.log_metrics({f"seconds/{k}": v for k, v in model.timings.items()}, prefix="learn/")
-    log_model(model, path, tracker, positions=object_positions(dataset),
-              register_as=s.model_name if s.register_model else None)
+    # The same names whether fitted or loaded (NaN: not fitted in this run).
+    tracker.log_metrics({f"seconds/{k}": model.timings.get(k) for k in (*STEPS, "total")}, prefix="learn/")
+    log_model(model, tracker, positions=object_positions(dataset), example=np.asarray(dataset.entities[:1]),
+              register_as=register_as)
     if not cached:
         mark_complete(out_dir, {"model_hash": model.hash, "model": MODEL_FILE})
     return model

@@ -1,17 +1,18 @@
-"""``inputs.model=<ref>``: a learned model from a file, a folder or an MLflow run.
+"""``inputs.model=<ref>``: a learned model from a file, a folder or MLflow.
 
-``ref`` is tried in this order:
+``ref`` may be
 
-1. a model file (``model.affexp``) or a folder holding exactly one (a learn stage's
-   cache directory);
-2. an MLflow run id (32 hex digits) in the configured tracking store, whose artifacts
-   hold a model file: they are downloaded with ``MlflowClient`` and the model file
-   found in them is loaded. ``runs:/<run id>[/<path>]`` names a run (and optionally the
-   artifact folder to search) explicitly;
-3. ``models:/<name>/<version>``: a version of a registered model (``learn.register_model``),
-   i.e. the run it was registered from.
+1. a model file (``model.affexp``);
+2. a folder: an MLflow model directory (with an ``MLmodel`` file) or one holding exactly
+   one model file (a learn stage's cache directory);
+3. an MLflow model URI, as ``mlflow.pyfunc.load_model`` takes it: ``runs:/<run id>/model``,
+   ``models:/<name>/<version>``, ``models:/<name>@<alias>``, ``models:/<model id>``; a bare
+   run id (32 hex digits) means ``runs:/<run id>/model``.
 
-Anything else is a one-line :class:`~affexp.errors.DataError` saying what was tried.
+URIs are resolved in the configured tracking store (``tracking.uri``) and downloaded by
+MLflow; the model directory they name is then read by :func:`affexp.learning.mlflow_flavor.load`
+(``MLmodel`` as plain data, then the ``affexp`` flavour's model file) - the same model file
+and loader ``mlflow.pyfunc.load_model`` ends in. Anything else is a one-line :class:`~affexp.errors.DataError`.
 """
 
 from __future__ import annotations
@@ -25,8 +26,6 @@ from affexp.errors import DataError
 
 #: The learn stage's model file suffix.
 MODEL_SUFFIX = ".affexp"
-#: Where the learn stage logs its model file among a run's artifacts.
-MODEL_ARTIFACT_DIR = "model"
 
 _RUN_ID = re.compile(r"^[0-9a-f]{32}$")
 
@@ -49,65 +48,100 @@ def _tracking_uri(cfg: Any) -> str:
     return str(uri) if uri else default_tracking_uri()
 
 
-def _from_run(run_id: str, artifact_path: str | None, cfg: Any) -> Any:
-    from mlflow.exceptions import MlflowException
-    from mlflow.tracking import MlflowClient
-
+def load_folder(folder: Path) -> Any:
+    """The model in a local folder: an MLflow model directory or a learn stage's folder."""
+    from affexp.learning import mlflow_flavor
     from affexp.learning.model import AffordanceModel
 
-    uri = _tracking_uri(cfg)
-    client = MlflowClient(tracking_uri=uri)
-    try:
-        client.get_run(run_id)
-    except MlflowException:
-        raise DataError(f"no MLflow run {run_id} in {uri}; check the run id or set tracking.uri") from None
-    # The learn stage logs its file under "model/"; look there first, so that a run's large
-    # artifacts (the rerun recording) are not downloaded just to find the model.
-    folders = [artifact_path] if artifact_path else [MODEL_ARTIFACT_DIR, ""]
-    with tempfile.TemporaryDirectory(prefix="affexp-model-") as tmp:
-        for i, folder in enumerate(folders):
-            try:
-                local = Path(client.download_artifacts(run_id, folder, str(Path(tmp) / str(i))))
-            except (MlflowException, OSError) as exc:
-                if folder != folders[-1]:
-                    continue
-                raise DataError(f"cannot download the artifacts of MLflow run {run_id}: {exc}") from None
-            if local.is_file() or sorted(local.rglob(f"*{MODEL_SUFFIX}")) or folder == folders[-1]:
-                path = local if local.is_file() else _model_file_in(local, f"MLflow run {run_id}")
-                return AffordanceModel.load(path)
-    raise DataError(f"MLflow run {run_id} holds no model file")  # pragma: no cover - loop always returns
+    if (folder / mlflow_flavor.MLMODEL).is_file():
+        return mlflow_flavor.load(folder)
+    return AffordanceModel.load(_model_file_in(folder, f"folder {folder}"))
 
 
-def _from_registry(ref: str, cfg: Any) -> Any:
+def resolve_uri(uri: str, client: Any) -> str:
+    """The artifact location a ``runs:/`` or ``models:/`` URI names, looked up with ``client``.
+
+    (MLflow's own resolver reads the *global* tracking URI; jobs use explicit clients.)
+    """
+    from affexp.learning.mlflow_flavor import ARTIFACT_NAME
+
+    if uri.startswith("runs:/"):
+        run_id, _, path = uri[len("runs:/"):].partition("/")
+        run = client.get_run(run_id)
+        name, _, rest = (path or ARTIFACT_NAME).partition("/")
+        token = None
+        while True:  # a logged model of that name from this run (MLflow 3), else the run's own artifacts
+            page = client.search_logged_models([run.info.experiment_id], filter_string=f"name = '{name}'",
+                                               page_token=token)
+            for m in page:
+                if m.source_run_id == run_id:
+                    return _join(m.artifact_location, rest)
+            token = page.token
+            if not token:
+                return _join(run.info.artifact_uri, path)
+    body = uri[len("models:/"):].strip("/")
+    if "@" in body:
+        name, _, alias = body.partition("@")
+        return client.get_model_version_download_uri(name, client.get_model_version_by_alias(name, alias).version)
+    if "/" in body:
+        name, _, version = body.rpartition("/")
+        if version == "latest":
+            versions = client.search_model_versions(f"name = '{name}'")
+            if not versions:
+                raise DataError(f"registered model {name!r} has no versions")
+            version = str(max(int(v.version) for v in versions))
+        return client.get_model_version_download_uri(name, version)
+    return client.get_logged_model(body).artifact_location
+
+
+def _join(base: str, path: str) -> str:
+    return f"{base.rstrip('/')}/{path}" if path else base
+
+
+def load_uri(uri: str, cfg: Any = None) -> Any:
+    """The model an MLflow model URI names, downloaded from the configured tracking store."""
+    from mlflow.artifacts import download_artifacts
     from mlflow.exceptions import MlflowException
     from mlflow.tracking import MlflowClient
 
-    name, _, version = ref[len("models:/"):].rpartition("/")
-    if not name or not version.isdigit():
-        raise DataError(f"inputs.model={ref!r}: write a registered model as models:/<name>/<version number>")
-    uri = _tracking_uri(cfg)
-    try:
-        mv = MlflowClient(tracking_uri=uri).get_model_version(name, version)
-    except MlflowException:
-        raise DataError(f"no registered model {name!r} version {version} in {uri}; check `mlflow models` or the name") from None
-    return _from_run(mv.run_id, MODEL_ARTIFACT_DIR, cfg)
+    from affexp.tracking import check_reachable
+
+    tracking_uri = _tracking_uri(cfg)
+    check_reachable(tracking_uri)
+    client = MlflowClient(tracking_uri=tracking_uri, registry_uri=tracking_uri)
+    with tempfile.TemporaryDirectory(prefix="affexp-model-") as tmp:
+        try:
+            location = resolve_uri(uri, client)
+            local = download_artifacts(artifact_uri=location, dst_path=tmp, tracking_uri=tracking_uri)
+        except MlflowException as exc:
+            lines = str(exc).strip().splitlines()
+            raise DataError(f"inputs.model={uri}: not found in {tracking_uri} ({lines[0] if lines else type(exc).__name__}); "
+                            f"check the run id, model name and version, or set tracking.uri") from None
+        except OSError as exc:
+            raise DataError(f"inputs.model={uri}: cannot download it ({exc})") from None
+        local_path = Path(local)
+        return load_folder(local_path) if local_path.is_dir() else _load_file(local_path)
+
+
+def _load_file(path: Path) -> Any:
+    from affexp.learning.model import AffordanceModel
+
+    return AffordanceModel.load(path)
 
 
 def load_model_ref(ref: str, cfg: Any = None) -> Any:
     """The :class:`~affexp.learning.model.AffordanceModel` that ``ref`` names (see module doc)."""
-    from affexp.learning.model import AffordanceModel
-
     ref = str(ref).strip()
-    if ref.startswith("models:/"):
-        return _from_registry(ref, cfg)
-    if ref.startswith("runs:/"):
-        run_id, _, sub = ref[len("runs:/"):].partition("/")
-        return _from_run(run_id, sub or None, cfg)
+    if ref.startswith(("models:/", "runs:/")):
+        return load_uri(ref, cfg)
     path = Path(ref).expanduser()
     if path.is_file():
-        return AffordanceModel.load(path)
+        return _load_file(path)
     if path.is_dir():
-        return AffordanceModel.load(_model_file_in(path, f"folder {path}"))
+        return load_folder(path)
     if _RUN_ID.match(ref):
-        return _from_run(ref, None, cfg)
-    raise DataError(f"inputs.model={ref!r} is neither a model file, a folder with one, nor an MLflow run id")
+        from affexp.learning.mlflow_flavor import ARTIFACT_NAME
+
+        return load_uri(f"runs:/{ref}/{ARTIFACT_NAME}", cfg)
+    raise DataError(f"inputs.model={ref!r} is neither a model file, a folder with one, an MLflow run id nor a "
+                    f"runs:/ or models:/ URI")

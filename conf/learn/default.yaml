@@ -34,7 +34,3 @@ relieff:
 holdout: 0.25
 # >= 2: stratified k-fold cross-validation instead of the holdout (slower, less noisy).
 cv_folds: 0
-
-# Also register the logged model in the MLflow model registry under model_name.
-register_model: false
-model_name: affexp-affordances

@@ -46,7 +46,9 @@ def test_a_job_is_one_finished_mlflow_run_with_flat_params_and_tags(job):
     assert run.data.params["collect.settings"] == "3"
     assert "collect.settings=3" in run.data.tags["overrides"]
     assert run.data.tags["clusterer"] == "kmeans"
-    assert len(run.data.tags["git_commit"]) in (40, len("unknown"))
+    assert run.info.run_name == run.data.tags["mlflow.runName"] == "debug=kinematic stages=[collect] collect.settings=3 seed=3"
+    assert len(run.data.tags.get("mlflow.source.git.commit", "0" * 40)) == 40
+    assert run.data.tags["mlflow.source.name"] == "affexp" and run.data.tags["mlflow.source.type"] == "LOCAL"
     assert any(k.startswith("collect/") for k in run.data.metrics)
 
 

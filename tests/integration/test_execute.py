@@ -287,7 +287,7 @@ def test_load_model_ref_from_file_folder_and_mlflow_run(kinematic, tmp_path):
     run_cfg = OmegaConf.merge(cfg, {"tracking": {"uri": uri}})
     assert load_model_ref(tracker.run_id, run_cfg).hash == model.hash
     assert load_model_ref(f"runs:/{tracker.run_id}/model", run_cfg).hash == model.hash
-    with pytest.raises(DataError, match="no MLflow run"):
+    with pytest.raises(DataError, match="not found in"):
         load_model_ref("0" * 32, run_cfg)
     with pytest.raises(DataError, match="neither a model file"):
         load_model_ref(str(tmp_path / "nothing-here"), run_cfg)

@@ -1,7 +1,9 @@
 """AffordanceModel: batch predictions, save -> load, damaged files, and the learn stage."""
 
+from pathlib import Path
 from types import SimpleNamespace
 
+import mlflow.artifacts
 import numpy as np
 import pytest
 
@@ -10,6 +12,7 @@ from affexp.learning.fit import fit_affordance_model
 from affexp.learning.model import AffordanceModel
 from affexp.stages.cache import is_complete
 from affexp.stages.learn import MODEL_FILE, learn
+from affexp.stages.model_ref import load_model_ref
 from affexp.testing.learning import synthetic_relations, thesis_layout
 from affexp.tracking import Tracker
 from affexp.types import ACTIONS, Scene, SceneObject
@@ -98,17 +101,13 @@ def test_save_load_gives_identical_predictions(model, data, tmp_path):
     assert loaded.summary() == model.summary()
 
 
-def test_truncated_altered_or_foreign_files_are_one_line_errors(model, tmp_path):
+def test_truncated_or_foreign_files_are_one_line_errors(model, tmp_path):
+    # (every kind of damaged and crafted file: tests/unit/test_model_file.py)
     path = model.save(tmp_path / "m.affexp")
     blob = path.read_bytes()
     (tmp_path / "short.affexp").write_bytes(blob[:-10])
     with pytest.raises(DataError, match="truncated"):
         AffordanceModel.load(tmp_path / "short.affexp")
-    flipped = bytearray(blob)
-    flipped[-100] ^= 0xFF
-    (tmp_path / "bad.affexp").write_bytes(bytes(flipped))
-    with pytest.raises(DataError, match="altered"):
-        AffordanceModel.load(tmp_path / "bad.affexp")
     (tmp_path / "x.affexp").write_bytes(b"PK\x03\x04 not a model")
     with pytest.raises(DataError, match="not an affexp model") as err:
         AffordanceModel.load(tmp_path / "x.affexp")
@@ -180,18 +179,27 @@ def test_learn_stage_logs_to_mlflow(data, tmp_path):
     layout, d = data
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     tracker = Tracker.start(uri, "learn-test")
-    model = learn(_dataset(layout, d), dict(SETTINGS, register_model=True, model_name="affexp-test"),
-                  CLUSTERER, CLASSIFIER, 0, tmp_path / "stage", tracker=tracker)
+    model = learn(_dataset(layout, d), SETTINGS, CLUSTERER, CLASSIFIER, 0, tmp_path / "stage", tracker=tracker,
+                  register_as="affexp-test")
     run = tracker.client.get_run(tracker.run_id)
     assert run.data.metrics["learn/n_classes/lift"] == model["lift"].n_classes
     assert "learn/accuracy/move-forward" in run.data.metrics
-    arts = {a.path for a in tracker.client.list_artifacts(tracker.run_id, "model")}
-    assert "model/model.affexp" in arts
     figs = {a.path for a in tracker.client.list_artifacts(tracker.run_id, "learn")}
     assert {"learn/relevant_effect_cells.png", "learn/effect_classes_lift.png", "learn/report.json"} <= figs
+    # The model is the run's logged MLflow model "model", registered as version 1.
     assert run.data.tags["learn.registered_model"] == "affexp-test/1"
-    local = tracker.client.download_artifacts(tracker.run_id, "model/model.affexp", str(tmp_path))
-    assert AffordanceModel.load(local).hash == model.hash
+    (logged,) = tracker.client.search_logged_models([run.info.experiment_id])
+    assert logged.name == "model" and logged.source_run_id == tracker.run_id and logged.tags["affexp.model_hash"] == model.hash
+    local = Path(mlflow.artifacts.download_artifacts(logged.artifact_location, dst_path=str(tmp_path / "dl")))
+    assert {"MLmodel", "data/model.affexp", "input_example.json", "requirements.txt"} <= {
+        str(p.relative_to(local)) for p in local.rglob("*") if p.is_file()}
+    assert AffordanceModel.load(local / "data" / "model.affexp").hash == model.hash
+    version = tracker.client.get_model_version("affexp-test", "1")
+    assert version.run_id == tracker.run_id and version.source == logged.artifact_location
+    cfg = {"tracking": {"uri": uri}}
+    for ref in (f"runs:/{tracker.run_id}/model", tracker.run_id, "models:/affexp-test/1", "models:/affexp-test/latest",
+                f"models:/{logged.model_id}", str(local)):
+        assert load_model_ref(ref, cfg).hash == model.hash, ref
 
 
 def test_figures_have_a_panel_per_action_and_grid_kind(model, data):
