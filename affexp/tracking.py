@@ -300,7 +300,7 @@ def ui_hint(uri: str, experiment_id: str | None, run_id: str | None) -> str:
     scheme = urlsplit(uri).scheme
     if scheme in ("http", "https"):
         return f"MLflow run {run_id}: {uri.rstrip('/')}/{run}"
-    if scheme.startswith("databricks"):
+    if uri.split(":", 1)[0].startswith("databricks"):  # "databricks", "databricks://profile"
         return f"MLflow run {run_id} in the Databricks workspace ({_hide_password(uri)})"
     store = uri if scheme else Path(uri).resolve().as_uri()  # a plain path is a file store
     serve = f"mlflow ui --backend-store-uri {_hide_password(store)} --host 127.0.0.1 --port 5000"

@@ -33,6 +33,7 @@ import io
 import json
 import math
 import zipfile
+import zlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -83,37 +84,48 @@ def content_hash(tree: Any, arrays: Iterable[np.ndarray], estimators: Iterable[b
 
 
 def _estimator_digest(blob: bytes) -> bytes:
-    """A digest of a skops file that does not depend on when or in which process it was
-    written: skops names nodes and array files by ``id()`` and stamps zip times, so ids are
-    renumbered in order of appearance and only the schema and array bytes are hashed."""
-    h = hashlib.sha256()
+    """A digest of a skops file's *content*: skops names nodes and array files by ``id()``,
+    refers to an object it met before by that id and stamps zip times, so the schema is
+    hashed with references expanded, ids dropped and array files replaced by their bytes'
+    hash - the same estimator gives the same digest in any process, shared objects or not."""
     try:
         with zipfile.ZipFile(io.BytesIO(blob)) as zf:
-            ids: dict[Any, int] = {}
-            files: list[str] = []
+            schema = json.loads(zf.read("schema.json"))
+            nodes: dict[Any, Any] = {}
 
-            def canon(node: Any) -> Any:
+            def index(node: Any) -> None:
+                if isinstance(node, dict):
+                    if "__id__" in node and node.get("__loader__") != "CachedNode":
+                        nodes.setdefault(node["__id__"], node)
+                    for v in node.values():
+                        index(v)
+                elif isinstance(node, list):
+                    for v in node:
+                        index(v)
+
+            def canon(node: Any, depth: int = 0) -> Any:
+                if depth > 200:
+                    raise ValueError("schema nesting too deep")
                 if isinstance(node, list):
-                    return [canon(v) for v in node]
+                    return [canon(v, depth + 1) for v in node]
                 if not isinstance(node, dict):
                     return node
+                if node.get("__loader__") == "CachedNode" and node.get("__id__") in nodes:
+                    return canon(nodes[node["__id__"]], depth + 1)
                 out = {}
                 for k, v in node.items():
                     if k == "__id__":
-                        out[k] = ids.setdefault(v, len(ids))
-                    elif k == "file" and isinstance(v, str) and v in zf.NameToInfo:
-                        files.append(v)
-                        out[k] = ids.setdefault(int(v[:-4]) if v[:-4].isdigit() else v, len(ids))
+                        continue
+                    if k == "file" and isinstance(v, str) and v in zf.NameToInfo:
+                        out[k] = hashlib.sha256(zf.read(v)).hexdigest()
                     else:
-                        out[k] = canon(v)
+                        out[k] = canon(v, depth + 1)
                 return out
 
-            h.update(_canonical(canon(json.loads(zf.read("schema.json")))))
-            for name in files:
-                h.update(zf.read(name))
-    except (zipfile.BadZipFile, KeyError, ValueError):  # not skops' layout: hash the bytes as they are
-        h.update(blob)
-    return h.digest()
+            index(schema)
+            return hashlib.sha256(_canonical(canon(schema))).digest()
+    except (zipfile.BadZipFile, KeyError, ValueError, RecursionError):  # not skops' layout: the bytes as they are
+        return hashlib.sha256(blob).digest()
 
 
 def _c_order(a: np.ndarray) -> np.ndarray:
@@ -230,7 +242,7 @@ def read(path: str | Path, *, kind: str, dataclass_types: Iterable[type] = ()) -
             if META not in zf.NameToInfo:  # e.g. cut short: zipfile found an inner skops archive's directory
                 raise zipfile.BadZipFile("no complete archive directory")
             return _read(zf, path, kind, {t.__name__: t for t in dataclass_types})
-    except zipfile.BadZipFile as exc:
+    except (zipfile.BadZipFile, zlib.error) as exc:
         raise DataError(f"model file {path} is damaged or truncated ({exc}); re-copy it or re-run the learn stage") from None
     except (OSError, EOFError, ValueError, KeyError) as exc:
         raise DataError(f"model file {path} is damaged ({type(exc).__name__}: {exc}); re-copy it or re-run the learn stage") from None

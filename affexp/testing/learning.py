@@ -1,7 +1,8 @@
 """Conformance checks for clusterers and classifiers, and data shaped like the thesis'.
 
 ``check_clusterer(est)`` / ``check_classifier(est)`` take an *unfitted* estimator and
-assert the scikit-learn contract the learning phase relies on; ``sklearn.cluster.KMeans()``
+assert the scikit-learn contract the learning phase relies on, including that a fitted one
+survives affexp's model file (its types trusted: see :mod:`affexp.learning.trust`); ``sklearn.cluster.KMeans()``
 and ``sklearn.svm.SVC()`` pass as they are. :func:`synthetic_relations` makes relation
 instances with the thesis' feature layout (~35 k features) and a few effect types per
 action whose occurrence depends on the entity, for tests and benchmarks.
@@ -10,6 +11,7 @@ action whose occurrence depends on the entity, for tests and benchmarks.
 from __future__ import annotations
 
 from pathlib import Path
+from tempfile import TemporaryDirectory
 from typing import Any
 
 import numpy as np
@@ -80,6 +82,25 @@ def _check_unfitted_predict(est: Any, X: np.ndarray, kind: str) -> None:
     raise AssertionError(f"{kind} {type(est).__name__}: predict() before fit() must raise (NotFittedError)")
 
 
+def _check_saves(fitted: Any, X: np.ndarray, kind: str) -> None:
+    """A fitted estimator survives affexp's model file (skops, trusted types only) unchanged."""
+    from affexp.learning import persistence
+
+    name = type(fitted).__name__
+    try:
+        enc = persistence.encode({"estimator": fitted})
+    except TypeError as exc:
+        raise AssertionError(f"{kind} {name} cannot be saved in a model file: {exc}") from None
+    with TemporaryDirectory() as tmp:
+        path = persistence.write(Path(tmp) / "check.affexp", enc, kind="check")
+        loaded = persistence.read(path, kind="check")[1]["estimator"]
+    assert type(loaded) is type(fitted) and _same_params(loaded.get_params(deep=False), fitted.get_params(deep=False)), (
+        f"{kind} {name}: saving and loading changes its type or parameters")
+    if hasattr(fitted, "predict"):
+        assert np.array_equal(np.asarray(loaded.predict(X)), np.asarray(fitted.predict(X))), (
+            f"{kind} {name}: predicts differently after saving and loading")
+
+
 def check_clusterer(est: Any) -> None:
     """Assert that an unfitted clusterer follows the contract the learning phase uses."""
     X, _ = _blobs()
@@ -104,6 +125,7 @@ def check_clusterer(est: Any) -> None:
         p = np.asarray(a.predict(X))
         assert p.shape == (len(X),) and np.issubdtype(p.dtype, np.integer), (
             f"clusterer {name}: predict must return ({len(X)},) integer labels")
+    _check_saves(a, X, "clusterer")
 
 
 def check_classifier(est: Any) -> None:
@@ -124,6 +146,7 @@ def check_classifier(est: Any) -> None:
     a, b = _seeded_pair(est)
     assert np.array_equal(a.fit(X, y).predict(X), b.fit(X, y).predict(X)), (
         f"classifier {name}: two fits with the same random_state predict differently")
+    _check_saves(a, X, "classifier")
 
 
 # ---------------------------------------------------------------- synthetic data

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_module
 from mlflow.tracking import MlflowClient
+from readme_metrics import missing_metrics, readme_metrics
 
 from affexp import registry
 from affexp.data.dataset import Dataset
@@ -123,6 +124,7 @@ def test_the_sequences_stage_reports_and_learns_macros(learned, tmp_path):
             "sequences/compare.json", "sequences/compare.png", "sequences/macros.affexp"} <= files
     metrics = client.get_run(tracker.run_id).data.metrics
     assert "sequences/classes/entity" in metrics and "sequences/compare/nodes_expanded_ratio" in metrics
+    assert not missing_metrics(readme_metrics("sequences (`experiment=macros`)"), set(metrics))
 
 
 def test_the_stage_is_deterministic(learned, tmp_path):

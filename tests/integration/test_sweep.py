@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from mlflow.tracking import MlflowClient
+from readme_metrics import missing_metrics, readme_metrics
 
 AFFEXP = Path(sys.executable).with_name("affexp")
 
@@ -35,6 +36,23 @@ def test_four_job_sweep_on_two_parallel_workers(tmp_path):
     datasets = [d for d in (tmp_path / "cache" / "collect").iterdir() if d.is_dir()]
     assert len(datasets) == 1
     assert len({c.data.tags.get("overrides") for c in children}) == 4
+    # Children are named by their swept overrides; the parent by the sweep, with its definition as params.
+    assert {c.info.run_name for c in children} == {f"clusterer.n_clusters={k} classifier={c}"
+                                                    for k in (2, 3) for c in ("svm", "knn")}
+    parent = parents[0]
+    assert parent.info.run_name == "sweep clusterer.n_clusters=2,3 classifier=svm,knn"
+    assert parent.data.params == {"debug": "kinematic", "stages": "[collect,learn]", "collect.settings": "6",
+                                  "clusterer.n_clusters": "2,3", "classifier": "svm,knn", "hydra/launcher": "joblib",
+                                  "hydra.launcher.n_jobs": "2", "recording.enabled": "false"}
+    assert "mlflow.source.name" in parent.data.tags
+    assert not missing_metrics(readme_metrics("sweep parent"), set(parent.data.metrics))
+    # The one integer swept key is the parent's step: each child's metrics at step k, per classifier.
+    assert parent.data.tags["sweep.step"] == "clusterer.n_clusters"
+    for clf in ("svm", "knn"):
+        history = client.get_metric_history(parent.info.run_id, f"{clf}/learn/n_classes/lift")
+        by_k = {c.data.params["clusterer.n_clusters"]: c.data.metrics["learn/n_classes/lift"] for c in children
+                if c.data.params["classifier.name"] == clf}
+        assert {str(m.step): m.value for m in history} == by_k
 
 
 def test_a_failed_job_is_a_failed_child_and_the_others_still_run(tmp_path):

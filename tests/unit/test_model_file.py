@@ -97,9 +97,9 @@ def test_damaged_files_are_one_line_errors(model, tmp_path):
     blob = path.read_bytes()
     cases = {"short": blob[: len(blob) // 2], "foreign": b"GIF89a" + blob[6:]}
     # Flip one byte inside an array's data: the zip CRC (or the content hash) catches it.
-    info = next(i for i in zipfile.ZipFile(path).infolist() if i.filename.startswith("arrays/") and i.file_size > 200)
+    info = next(i for i in zipfile.ZipFile(path).infolist() if i.filename.startswith("arrays/") and i.compress_size > 100)
     flipped = bytearray(blob)
-    flipped[info.header_offset + 30 + len(info.filename) + 150] ^= 0xFF
+    flipped[info.header_offset + 30 + len(info.filename) + len(info.extra) + info.compress_size // 2] ^= 0xFF
     cases["flipped"] = bytes(flipped)
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w") as zf:
@@ -217,3 +217,28 @@ def test_a_file_naming_another_dataclass_is_refused(model, tmp_path):
     crafted = _replace(path, tmp_path / "crafted.affexp", "affexp.json", json.dumps(meta).encode())
     with pytest.raises(DataError, match="'Popen', which this file kind does not hold"):
         AffordanceModel.load(crafted)
+
+
+class _Unregistered(ConstantClassifier):
+    """An estimator class nobody registered as a component or declared as trusted."""
+
+
+def test_saving_an_untrusted_estimator_fails_at_once_naming_the_fix():
+    est = _Unregistered().fit(np.zeros((2, 1)), [0, 0])
+    with pytest.raises(TypeError, match=r"lift\.classifier: holds type '[\w.]*_Unregistered'.*affexp\.trusted_types"):
+        persistence.encode({"m": {"lift": {"classifier": est}}})
+
+
+def test_an_old_file_you_trust_converts_to_the_same_model(model, tmp_path):
+    from affexp.learning.legacy import convert, main
+
+    payload = pickle.dumps({"layout": model.layout.to_dict(), "models": list(model.models.values()),
+                            "report": model.report}, protocol=5)
+    head = json.dumps({"sha256": __import__("hashlib").sha256(payload).hexdigest(), "size": len(payload),
+                       "layout_fingerprint": model.layout.fingerprint})
+    old = tmp_path / "old.affexp"
+    old.write_bytes(persistence.LEGACY_MAGIC + head.encode() + b"\n" + payload)
+    new = convert(old)
+    assert new == tmp_path / "old.v2.affexp" and AffordanceModel.load(new).hash == model.hash
+    (tmp_path / "cut.affexp").write_bytes(old.read_bytes()[:-5])
+    assert main([str(tmp_path / "cut.affexp"), str(tmp_path / "x.affexp")]) == 2 and not (tmp_path / "x.affexp").exists()
