@@ -84,7 +84,7 @@ class Tracker:
         all_tags = dict(tags or {})
         if parent_run_id:
             all_tags["mlflow.parentRunId"] = parent_run_id
-        run = _retry(lambda: client.create_run(exp_id, run_name=run_name, tags=all_tags))
+        run = retry_locked(lambda: client.create_run(exp_id, run_name=run_name, tags=all_tags))
         return cls(client, run.info.run_id, exp_id)
 
     @property
@@ -99,7 +99,7 @@ class Tracker:
 
         items = [Param(k, _param_str(v)) for k, v in flatten(params).items()]
         for i in range(0, len(items), 100):  # MLflow caps a batch at 100 params
-            _retry(lambda chunk=items[i:i + 100]: self.client.log_batch(self.run_id, params=chunk))
+            retry_locked(lambda chunk=items[i:i + 100]: self.client.log_batch(self.run_id, params=chunk))
 
     def log_metrics(self, metrics: Mapping[str, float | None], prefix: str = "", step: int | None = None) -> None:
         """Numeric values (``None``, NaN and infinities as NaN: "absent"); other values are skipped."""
@@ -116,14 +116,14 @@ class Tracker:
                  for k, steps in series.items() for step, v in steps.items()
                  if v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))]
         for i in range(0, len(items), 1000):
-            _retry(lambda chunk=items[i:i + 1000]: self.client.log_batch(self.run_id, metrics=chunk))
+            retry_locked(lambda chunk=items[i:i + 1000]: self.client.log_batch(self.run_id, metrics=chunk))
 
     def set_tags(self, tags: Mapping[str, Any]) -> None:
         if not self.enabled:
             return
         from mlflow.entities import RunTag
 
-        _retry(lambda: self.client.log_batch(self.run_id, tags=[RunTag(k, str(v)) for k, v in tags.items()]))
+        retry_locked(lambda: self.client.log_batch(self.run_id, tags=[RunTag(k, str(v)) for k, v in tags.items()]))
 
     def log_artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
         if not self.enabled:
@@ -163,11 +163,11 @@ class Tracker:
                           profile=json.dumps({"num_instances": int(instances), "digest": str(digest),
                                               **_plain_json(profile or {})}, sort_keys=True, default=str))
         tags = [InputTag("mlflow.data.context", context)]
-        _retry(lambda: self.client.log_inputs(self.run_id, datasets=[DatasetInput(dataset, tags)]))
+        retry_locked(lambda: self.client.log_inputs(self.run_id, datasets=[DatasetInput(dataset, tags)]))
 
     def end(self, status: str = "FINISHED") -> None:
         if self.enabled:
-            _retry(lambda: self.client.set_terminated(self.run_id, status=status))
+            retry_locked(lambda: self.client.set_terminated(self.run_id, status=status))
 
 
 def check_reachable(uri: str, timeout: float = 3.0) -> None:
@@ -328,7 +328,7 @@ def _param_str(v: Any) -> str:
     return s if len(s) <= _MAX_PARAM else s[: _MAX_PARAM - 12] + "...truncated"
 
 
-def _retry(fn: Any, attempts: int = 8, delay: float = 0.2) -> Any:
+def retry_locked(fn: Any, attempts: int = 8, delay: float = 0.2) -> Any:
     """Retry on SQLite 'database is locked' from parallel jobs sharing one store."""
     for i in range(attempts):
         try:

@@ -161,9 +161,12 @@ def _requirements() -> list[str]:
 def save_model(model: AffordanceModel, path: str | Path, *, example: np.ndarray | None = None,
                mlflow_model: Any = None) -> Path:
     """Write the MLflow model directory of ``model`` at ``path`` (which must not exist)."""
+    import logging
+
     import mlflow.pyfunc
     from mlflow.models import Model
 
+    logging.getLogger("mlflow.pyfunc").setLevel(logging.WARNING)  # "Validating input example ..." per job
     path = Path(path)
     mlflow_model = mlflow_model or Model()
     with tempfile.TemporaryDirectory(prefix="affexp-model-") as tmp:
@@ -218,25 +221,27 @@ def log_model(model: AffordanceModel, tracker: Any, *, example: np.ndarray | Non
     from mlflow.entities import LoggedModelOutput, LoggedModelStatus
     from mlflow.models import Model
 
+    from affexp.tracking import retry_locked as db  # parallel sweep jobs share one SQLite store
+
     client, run_id = tracker.client, tracker.run_id
-    run = client.get_run(run_id)
+    run = db(lambda: client.get_run(run_id))
     source_tags = {k: v for k, v in run.data.tags.items() if k.startswith("mlflow.source.") or k == "mlflow.user"}
-    logged = client.create_logged_model(
+    logged = db(lambda: client.create_logged_model(
         experiment_id=run.info.experiment_id, name=ARTIFACT_NAME, source_run_id=run_id, model_type="affexp",
         tags={**source_tags, "affexp.model_hash": model.hash},
         params={"actions": ",".join(model.actions), "layout_fingerprint": model.layout.fingerprint,
                 "clusterer": str(model.report.get("clusterer", {}).get("name", "")),
-                "classifier": str(model.report.get("classifier", {}).get("name", ""))})
+                "classifier": str(model.report.get("classifier", {}).get("name", ""))}))
     try:
-        client.log_outputs(run_id, [LoggedModelOutput(logged.model_id, step=0)])
+        db(lambda: client.log_outputs(run_id, [LoggedModelOutput(logged.model_id, step=0)]))
         with tempfile.TemporaryDirectory(prefix="affexp-mlflow-model-") as tmp:
             mlflow_model = Model(artifact_path=logged.artifact_location, model_uuid=logged.model_id, run_id=run_id,
                                  model_id=logged.model_id)
             local = save_model(model, Path(tmp) / ARTIFACT_NAME, example=example, mlflow_model=mlflow_model)
             client.log_model_artifacts(logged.model_id, str(local))
-        client.finalize_logged_model(logged.model_id, LoggedModelStatus.READY)
+        db(lambda: client.finalize_logged_model(logged.model_id, LoggedModelStatus.READY))
     except BaseException:
-        client.finalize_logged_model(logged.model_id, LoggedModelStatus.FAILED)
+        db(lambda: client.finalize_logged_model(logged.model_id, LoggedModelStatus.FAILED))
         raise
     out = {"model_id": logged.model_id, "model_uri": f"runs:/{run_id}/{ARTIFACT_NAME}", "registered": ""}
     if registered_model_name:
@@ -248,18 +253,20 @@ def register(client: Any, name: str, model_id: str, run_id: str) -> str:
     """A new version of registered model ``name`` from logged model ``model_id``: ``name/version``."""
     from mlflow.exceptions import MlflowException
 
+    from affexp.tracking import retry_locked as db
+
     try:
-        client.create_registered_model(name)
+        db(lambda: client.create_registered_model(name))
     except MlflowException as exc:
         if getattr(exc, "error_code", "") not in ("RESOURCE_ALREADY_EXISTS", "ALREADY_EXISTS"):
             raise
     # The source is the logged model's storage location: given as models:/<id>, MLflow's
     # registry store would look the id up through the *global* tracking URI.
-    source = client.get_logged_model(model_id).artifact_location
-    version = client.create_model_version(name, source=source, run_id=run_id, model_id=model_id)
+    source = db(lambda: client.get_logged_model(model_id)).artifact_location
+    version = db(lambda: client.create_model_version(name, source=source, run_id=run_id, model_id=model_id))
     versions = [{"name": name, "version": str(version.version)}]
-    existing = client.get_logged_model(model_id).tags.get("mlflow.modelVersions")
+    existing = db(lambda: client.get_logged_model(model_id)).tags.get("mlflow.modelVersions")
     if existing:
         versions = json.loads(existing) + versions
-    client.set_logged_model_tags(model_id, {"mlflow.modelVersions": json.dumps(versions)})
+    db(lambda: client.set_logged_model_tags(model_id, {"mlflow.modelVersions": json.dumps(versions)}))
     return f"{name}/{version.version}"

@@ -153,13 +153,16 @@ class AffordanceModel:
     # ----------------------------------------------------------- persistence
     #: The ``kind`` of an affordance model file (see :mod:`affexp.learning.persistence`).
     FILE_KIND = "affordances"
+    #: The dataclasses a model file may hold (a new *field* needs nothing; a new nested
+    #: dataclass type is added here, as the file names dataclasses, never import paths).
+    FILE_DATACLASSES: tuple[type, ...] = (ActionModel,)
 
     def _state(self) -> dict[str, Any]:
         return {"layout": self.layout.to_dict(), "models": list(self.models.values()), "report": self.report}
 
     @cached_property
     def _encoded(self) -> persistence.Encoded:
-        return persistence.encode(self._state(), dataclass_types=(ActionModel,))
+        return persistence.encode(self._state(), dataclass_types=self.FILE_DATACLASSES)
 
     @cached_property
     def _content_hash(self) -> str:
@@ -178,7 +181,7 @@ class AffordanceModel:
     @classmethod
     def load(cls, path: str | Path, layout: FeatureLayout | None = None) -> "AffordanceModel":
         """Load a saved model; with ``layout``, refuse one learned on a different feature layout."""
-        header, state, content_hash = persistence.read(path, kind=cls.FILE_KIND, dataclass_types=(ActionModel,))
+        header, state, content_hash = persistence.read(path, kind=cls.FILE_KIND, dataclass_types=cls.FILE_DATACLASSES)
         model = cls(FeatureLayout.from_dict(state["layout"]), {m.action: m for m in state["models"]}, state["report"])
         model.__dict__["_content_hash"] = content_hash  # the hash is that of the file's content
         if header.get("layout_fingerprint") != model.layout.fingerprint:

@@ -36,6 +36,7 @@ import zipfile
 import zlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -50,8 +51,8 @@ META = "affexp.json"
 #: How the first (pickle) format began; such files are refused, never unpickled.
 LEGACY_MAGIC = b"AFFEXP-MODEL 1\n"
 _TAG = "$"  # keys of JSON objects that stand for a non-JSON value start with it
-#: Deflate at its fastest level: halves a thesis-size model (support vectors and prototypes
-#: are float64 of limited precision) for ~1 s more when saving (tests/benchmarks/bench_model_file.py).
+#: Deflate at its fastest level: halves a thesis-size model (49 -> 23 MB) for about a second
+#: more when saving and a third of one when loading (tests/benchmarks/bench_model_file.py).
 COMPRESSION, COMPRESS_LEVEL = zipfile.ZIP_DEFLATED, 1
 _EPOCH = (1980, 1, 1, 0, 0, 0)  # fixed zip timestamps for our own members
 
@@ -65,7 +66,7 @@ class Encoded:
     estimators: list[bytes] = field(default_factory=list)
     estimator_info: list[dict[str, str]] = field(default_factory=list)
 
-    @property
+    @cached_property
     def hash(self) -> str:
         return content_hash(self.tree, self.arrays, self.estimators)
 
