@@ -159,8 +159,9 @@ def _requirements() -> list[str]:
 
 
 def save_model(model: AffordanceModel, path: str | Path, *, example: np.ndarray | None = None,
-               mlflow_model: Any = None) -> Path:
-    """Write the MLflow model directory of ``model`` at ``path`` (which must not exist)."""
+               mlflow_model: Any = None, data_file: str | Path | None = None) -> Path:
+    """Write the MLflow model directory of ``model`` at ``path`` (which must not exist);
+    ``data_file``: ``model``'s file if it is already saved (copied instead of written again)."""
     import logging
 
     import mlflow.pyfunc
@@ -170,8 +171,8 @@ def save_model(model: AffordanceModel, path: str | Path, *, example: np.ndarray 
     path = Path(path)
     mlflow_model = mlflow_model or Model()
     with tempfile.TemporaryDirectory(prefix="affexp-model-") as tmp:
-        data = model.save(Path(tmp) / DATA_FILE)
-        mlflow_model.add_flavor(FLAVOR_NAME, data=f"data/{DATA_FILE}", model_hash=model.hash,
+        data = Path(data_file) if data_file is not None else model.save(Path(tmp) / DATA_FILE)
+        mlflow_model.add_flavor(FLAVOR_NAME, data=f"data/{data.name}", model_hash=model.hash,
                                 layout_fingerprint=model.layout.fingerprint, actions=list(model.actions),
                                 affexp_version=_version("affexp"))
         mlflow.pyfunc.save_model(
@@ -212,7 +213,7 @@ def _version(dist: str) -> str:
 
 # ------------------------------------------------------------------ logging
 def log_model(model: AffordanceModel, tracker: Any, *, example: np.ndarray | None = None,
-              registered_model_name: str | None = None) -> dict[str, str]:
+              registered_model_name: str | None = None, data_file: str | Path | None = None) -> dict[str, str]:
     """Log ``model`` as the logged model ``model`` of the tracker's run (and register it).
 
     Through the tracker's own client (never MLflow's global active run). Returns
@@ -237,7 +238,8 @@ def log_model(model: AffordanceModel, tracker: Any, *, example: np.ndarray | Non
         with tempfile.TemporaryDirectory(prefix="affexp-mlflow-model-") as tmp:
             mlflow_model = Model(artifact_path=logged.artifact_location, model_uuid=logged.model_id, run_id=run_id,
                                  model_id=logged.model_id)
-            local = save_model(model, Path(tmp) / ARTIFACT_NAME, example=example, mlflow_model=mlflow_model)
+            local = save_model(model, Path(tmp) / ARTIFACT_NAME, example=example, mlflow_model=mlflow_model,
+                               data_file=data_file)
             client.log_model_artifacts(logged.model_id, str(local))
         db(lambda: client.finalize_logged_model(logged.model_id, LoggedModelStatus.READY))
     except BaseException:

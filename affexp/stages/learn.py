@@ -41,7 +41,7 @@ def object_positions(dataset: Any) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def log_model(model: AffordanceModel, tracker: Tracker, *, positions: Any = None, example: Any = None,
-              register_as: str | None = None) -> dict[str, str]:
+              register_as: str | None = None, path: Path | None = None) -> dict[str, str]:
     """Metrics (``learn/...``), report, class sizes, figures and the MLflow model (registered
     as a new version of ``register_as`` if given); returns :func:`mlflow_flavor.log_model`'s ids."""
     if not tracker.enabled:
@@ -59,7 +59,7 @@ def log_model(model: AffordanceModel, tracker: Tracker, *, positions: Any = None
         for a in model.actions:
             tracker.log_figure(figures.effect_classes(model, a, positions=pos, boxes=box),
                                f"learn/effect_classes_{a}.png")
-    info = mlflow_flavor.log_model(model, tracker, example=example, registered_model_name=register_as)
+    info = mlflow_flavor.log_model(model, tracker, example=example, registered_model_name=register_as, data_file=path)
     tags = {"learn.model_id": info["model_id"], "learn.model_uri": info["model_uri"]}
     if info["registered"]:
         tags["learn.registered_model"] = info["registered"]
@@ -85,7 +85,7 @@ def learn(dataset: Any, settings: Mapping[str, Any], clusterer_cfg: Mapping[str,
     # The same names whether fitted or loaded (NaN: not fitted in this run).
     tracker.log_metrics({f"seconds/{k}": model.timings.get(k) for k in (*STEPS, "total")}, prefix="learn/")
     log_model(model, tracker, positions=object_positions(dataset), example=np.asarray(dataset.entities[:1]),
-              register_as=register_as)
+              register_as=register_as, path=path)
     if not cached:
         mark_complete(out_dir, {"model_hash": model.hash, "model": MODEL_FILE})
     return model
