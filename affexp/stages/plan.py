@@ -33,7 +33,7 @@ def plan(model: Predictor, entity: np.ndarray, goal_cfg: Mapping[str, Any], plan
 
     ``model`` needs a ``layout`` (its :class:`FeatureLayout`) besides the Predictor
     methods. Metrics ``plan/found``, ``plan/depth``, ``plan/nodes_expanded``,
-    ``plan/seconds`` (and ``plan/goal_distance`` when found) go to ``tracker``.
+    ``plan/seconds`` and ``plan/goal_distance`` (NaN when none was found) go to ``tracker``.
     ``macros`` (learned macro-behaviours) or ``planner.macros`` add them as actions
     (:func:`affexp.sequences.macros.planner_with_macros`).
     """
@@ -48,9 +48,8 @@ def plan(model: Predictor, entity: np.ndarray, goal_cfg: Mapping[str, Any], plan
     result = strategy.plan(model, np.asarray(entity, dtype=np.float64), goal, recorder=recorder)
     if tracker is not None:
         metrics = {"found": float(result.found), "depth": float(len(result.steps)),
-                   "nodes_expanded": float(result.nodes_expanded), "seconds": result.seconds}
-        if result.found:
-            metrics["goal_distance"] = result.goal_distance
+                   "nodes_expanded": float(result.nodes_expanded), "seconds": result.seconds,
+                   "goal_distance": result.goal_distance if result.found else None}
         tracker.log_metrics(metrics, prefix="plan/")
     return result
 
