@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import math
+
 import pytest
 
 from affexp.errors import ConfigError, DataError
@@ -147,7 +149,10 @@ def test_summary_metrics_and_table():
             m["advance/monitor_missed"]) == (2, 1, 1, 0)
     assert m["lift/plan_found_rate"] == 0.5 and m["lift/plan_expectation_rate"] == 1.0
     assert m["lift/monitor_missed"] == 1 and m["all/scenarios"] == 5
-    assert "advance/success_rate_without_replan" not in m
+    # Without replanning the metric is still there, as NaN: every run has the same names.
+    assert math.isnan(m["advance/success_rate_without_replan"]) and math.isnan(m["advance/plan_expectation_rate"])
+    assert set(m) == set(summary_metrics(rs[:1]) | {k.replace("advance", g): 0 for k in summary_metrics(rs[:1])
+                                                    for g in ("lift",)})
     table = format_results_table(rs).splitlines()
     assert table[0].split() == ["goal", "scene", "plan", "monitor", "success"]
     assert table[2].split() == ["advance", "a", "move-forward", "ok", "yes"]
