@@ -163,7 +163,18 @@ class Tracker:
                           profile=json.dumps({"num_instances": int(instances), "digest": str(digest),
                                               **_plain_json(profile or {})}, sort_keys=True, default=str))
         tags = [InputTag("mlflow.data.context", context)]
-        retry_locked(lambda: self.client.log_inputs(self.run_id, datasets=[DatasetInput(dataset, tags)]))
+
+        def log() -> None:
+            self.client.log_inputs(self.run_id, datasets=[DatasetInput(dataset, tags)])
+
+        try:
+            retry_locked(log)
+        except Exception as exc:  # noqa: BLE001
+            # Parallel sweep jobs sharing one dataset: MLflow's get-or-create of the dataset
+            # row races; the loser's transaction is rolled back, and now the row exists.
+            if "UNIQUE constraint failed" not in str(exc) and "IntegrityError" not in type(exc).__name__:
+                raise
+            retry_locked(log)
 
     def end(self, status: str = "FINISHED") -> None:
         if self.enabled:

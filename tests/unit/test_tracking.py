@@ -36,3 +36,33 @@ def test_the_closing_hint_fits_every_kind_of_tracking_uri(tmp_path):
     db = ui_hint("postgresql://me:secret@db.example.org:5432/mlflow", exp, rid)
     assert "secret" not in db and "postgresql://me:***@db.example.org:5432/mlflow" in db
     assert "mlflow ui" not in ui_hint("databricks", exp, rid)
+
+
+def _log_same_dataset(uri, barrier, results):
+    tracker = Tracker.start(uri, "race")
+    barrier.wait()
+    try:
+        tracker.log_dataset("relation-instances", "abc123", instances=10, source={"seed": 0})
+        results.put("ok")
+    except Exception as exc:  # noqa: BLE001 - reported to the test
+        results.put(f"{type(exc).__name__}: {exc}"[:200])
+
+
+def test_parallel_jobs_can_log_the_same_dataset(tmp_path):
+    # Sweep jobs sharing one dataset log it at the same moment: MLflow's get-or-create of the
+    # dataset row races (UNIQUE constraint failed) unless the loser tries again.
+    import multiprocessing as mp
+
+    uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
+    Tracker.start(uri, "race").end()
+    ctx = mp.get_context("spawn")
+    barrier, results = ctx.Barrier(4), ctx.Queue()
+    procs = [ctx.Process(target=_log_same_dataset, args=(uri, barrier, results)) for _ in range(4)]
+    for p in procs:
+        p.start()
+    outcomes = [results.get(timeout=300) for _ in procs]
+    for p in procs:
+        p.join(timeout=60)
+    assert outcomes == ["ok"] * 4
+    runs = MlflowClient(uri).search_runs([MlflowClient(uri).get_experiment_by_name("race").experiment_id])
+    assert sum(len(r.inputs.dataset_inputs) for r in runs) == 4
