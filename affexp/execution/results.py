@@ -95,6 +95,7 @@ def build_result(index: int, scenario: Scenario, goal: str, seed: int, plan: Pla
         "plan_found": bool(plan.found), "plan": plan.actions, "predicted": [int(i) for i in plan.effect_ids],
         "goal_distance": plan.goal_distance, "nodes_expanded": int(plan.nodes_expanded),
         "noop_steps": [] if max_change is None else noop_steps(plan, max_change),
+        "expanded_per_depth": [int(n) for n in plan.stats.get("expanded_per_depth", [])],
     }
     status = plan_status(plan)
     d["plan_status"], d["plan_message"] = status["status"], status["message"]

@@ -10,7 +10,7 @@ import time
 import pytest
 from mlflow.exceptions import MlflowException
 
-from affexp.tracking import Tracker, _retry
+from affexp.tracking import Tracker, retry_locked
 
 
 def test_a_write_waits_out_another_writers_lock(tmp_path):
@@ -40,5 +40,5 @@ def test_other_errors_are_not_retried():
         raise MlflowException("no such run", error_code="RESOURCE_DOES_NOT_EXIST")
 
     with pytest.raises(MlflowException, match="no such run"):
-        _retry(bad)
+        retry_locked(bad)
     assert calls == [1]
