@@ -21,9 +21,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from affexp.errors import AffexpError
 from affexp.recording import Recorder
+from affexp.run_dirs import register as _register_run_dirs
 from affexp.tracking import Tracker, default_tracking_uri, source_tags
 
 log = logging.getLogger("affexp")
+_register_run_dirs()  # ${affexp.unique_dir:...} in hydra.run.dir and hydra.sweep.dir
 
 
 def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = None,

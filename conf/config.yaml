@@ -53,10 +53,12 @@ recording:
   enabled: true
 
 hydra:
+  # One folder per job and per sweep, never shared: affexp.unique_dir adds -1, -2, ... to a
+  # folder that already exists (two jobs in the same second), see affexp/run_dirs.py.
   run:
-    dir: runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${affexp.unique_dir:runs/${now:%Y-%m-%d}/${now:%H-%M-%S}}
   sweep:
-    dir: runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: ${affexp.unique_dir:runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}}
     subdir: ${hydra.job.num}
   job:
     name: affexp      # the log file (affexp.log) and the help text say affexp, not the module name
