@@ -4,7 +4,10 @@ One job = one MLflow run (resolved config as flattened params, ``.hydra/`` as an
 and one rerun recording (``recording.rrd`` in the job's output directory, attached to the
 run). The run is named by its overrides (``clusterer.n_clusters=10``; in a sweep, by the
 swept ones) and carries MLflow's standard source tags (``mlflow.source.git.commit``, ...)
-and the overrides as a tag. A job that fails ends its run as FAILED.
+and the overrides as a tag. A job that fails ends its run as FAILED, one stopped by SIGINT
+or SIGTERM as KILLED (one killed by ``kill -9`` is marked KILLED by the next job on the
+host); a single job stopped by a config error that only a stage could find leaves its run
+in MLflow's trash (a bad config found before the start leaves no run at all).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ from typing import Any
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from affexp.errors import AffexpError
+from affexp.errors import AffexpError, ConfigError, Interrupted
 from affexp.recording import Recorder
 from affexp.run_dirs import register as _register_run_dirs
 from affexp.tracking import Tracker, default_tracking_uri, source_tags
@@ -52,7 +55,7 @@ def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = N
     tracker = Tracker.start(uri, cfg.tracking.experiment, run_name=job_run_name(overrides, keys), tags=tags,
                             parent_run_id=parent_run_id)
     recorder = Recorder.disabled()
-    status = "FAILED"
+    status, config_error = "FAILED", None
     try:
         if parent_run_id is not None:
             validate_config(cfg)  # a sweep job with a bad value is a FAILED child run
@@ -66,11 +69,23 @@ def run(cfg: DictConfig, output_dir: str | Path, overrides: list[str] | None = N
         status = "FINISHED"
         return {"run_id": tracker.run_id, "experiment_id": tracker.experiment_id, "tracking_uri": uri,
                 "output_dir": str(output_dir), **metrics}
+    except (KeyboardInterrupt, Interrupted):
+        status = "KILLED"
+        raise
+    except ConfigError as exc:
+        # Found inside a stage (a value only the simulator or extractor can judge): a
+        # single job's run is no real attempt and goes to MLflow's trash; a sweep child
+        # stays FAILED, for its parent to count.
+        config_error = str(exc) if parent_run_id is None else None
+        raise
     finally:
         recorder.flush()
         if recorder.path is not None and recorder.path.exists():
             tracker.log_artifact(recorder.path, "rerun")
-        tracker.end(status)
+        if config_error is not None:
+            tracker.discard(config_error)
+        else:
+            tracker.end(status)
 
 
 @hydra.main(version_base="1.3", config_path="pkg://affexp.conf", config_name="config")

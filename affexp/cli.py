@@ -17,11 +17,13 @@ Mistakes in values (``seed=-1``) are caught by the job before it starts its MLfl
 from __future__ import annotations
 
 import os
+import signal
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from affexp import registry
-from affexp.errors import AffexpError
+from affexp.errors import AffexpError, Interrupted
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -30,6 +32,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         from affexp.plugins_table import print_plugins
 
         return print_plugins()
+    previous = _raise_on_sigterm()
+    try:
+        return _run_hydra(args)
+    except (KeyboardInterrupt, Interrupted) as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+        print(f"affexp: error: stopped by {signal.Signals(signum).name}; the job's MLflow run is KILLED, finished "
+              f"stage outputs and blocks are kept: the same command resumes", file=sys.stderr)
+        return 128 + int(signum)
+    except MemoryError:
+        print("affexp: error: out of memory; lower the sizes in the config (collect.chunk_size, collect.workers, "
+              "planner.max_memory_mb, the scanner's rays)", file=sys.stderr)
+        return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _run_hydra(args: list[str]) -> int:
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
@@ -54,6 +74,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             os.environ["HYDRA_FULL_ERROR"] = before
     return 0
+
+
+def _raise_on_sigterm() -> Any:
+    """SIGTERM (``kill``, a scheduler's time limit) unwinds the job like Ctrl-C does, so it
+    ends its MLflow run; returns the previous handler (None outside the main thread)."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def handler(signum: int, frame: Any) -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # one is enough: the job is unwinding
+        raise Interrupted(signum)
+
+    return signal.signal(signal.SIGTERM, handler)
 
 
 def explain_hydra_error(exc: BaseException) -> str:

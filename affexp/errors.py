@@ -30,3 +30,15 @@ class PhysicsError(AffexpError):
 
 class MissingExtraError(AffexpError):
     """An optional dependency is needed for the selected feature but not installed."""
+
+
+class Interrupted(BaseException):
+    """SIGTERM, raised in the main thread like SIGINT's ``KeyboardInterrupt`` (and, like it,
+    not an ``Exception``): the job unwinds, ends its MLflow run as KILLED and the command
+    says so in one line."""
+
+    def __init__(self, signum: int):
+        import signal
+
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum

@@ -49,12 +49,13 @@ def config_hash(parts: Mapping[str, Any]) -> str:
 
 
 @contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
-    """A temporary path beside ``path`` to write (by any means, e.g. a numpy memmap); on
-    success it is fsynced and renamed over ``path``, on any error deleted."""
+def atomic_path(path: str | Path, tmp_dir: str | Path | None = None) -> Iterator[Path]:
+    """A temporary path beside ``path`` (or in ``tmp_dir``, on the same file system) to write
+    (by any means, e.g. a numpy memmap); on success it is fsynced and renamed over ``path``,
+    on any error deleted."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, name = tempfile.mkstemp(dir=tmp_dir or path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     tmp = Path(name)
     try:
@@ -75,21 +76,21 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
 
 
 @contextmanager
-def atomic_file(path: str | Path) -> Iterator[IO[bytes]]:
+def atomic_file(path: str | Path, tmp_dir: str | Path | None = None) -> Iterator[IO[bytes]]:
     """A binary file object to stream into; it appears at ``path`` whole, or not at all."""
-    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+    with atomic_path(path, tmp_dir) as tmp, open(tmp, "wb") as f:
         yield f
         f.flush()
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+def atomic_write_bytes(path: str | Path, data: bytes, tmp_dir: str | Path | None = None) -> None:
     """Write ``data`` to ``path`` atomically (see :func:`atomic_path`)."""
-    with atomic_file(path) as f:
+    with atomic_file(path, tmp_dir) as f:
         f.write(data)
 
 
-def atomic_write_text(path: str | Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
+def atomic_write_text(path: str | Path, text: str, tmp_dir: str | Path | None = None) -> None:
+    atomic_write_bytes(path, text.encode(), tmp_dir)
 
 
 @contextmanager

@@ -9,6 +9,8 @@ together; each stage is a plain function in :mod:`affexp.stages`.
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from affexp.errors import ConfigError
 from affexp.recording import Recorder
-from affexp.stages.cache import is_complete, stage_dir, stage_lock
+from affexp.stages.cache import is_complete, remove_if_unused, stage_dir, stage_lock
 from affexp.tracking import Tracker
 
 log = logging.getLogger(__name__)
@@ -29,20 +31,28 @@ def validate_config(cfg: DictConfig) -> None:
     unknown = [s for s in cfg.stages if s not in STAGES]
     if unknown:
         raise ConfigError(f"unknown stage(s) {unknown} in stages; choose from {list(STAGES)}")
-    if not isinstance(cfg.seed, int) or cfg.seed < 0:
+    if not _is_int(cfg.seed) or cfg.seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, got {cfg.seed!r}")
     for key in ("n_clusters", "n_components"):
         k = cfg.clusterer.get(key)
-        if k is not None and (not isinstance(k, int) or k < 1):
+        if k is not None and (not _is_int(k) or k < 1):
             raise ConfigError(f"clusterer.{key} must be a positive integer, got {k!r}")
     depth = cfg.planner.get("max_depth")
-    if depth is not None and (not isinstance(depth, int) or depth < 1):
+    if depth is not None and (not _is_int(depth) or depth < 1):
         raise ConfigError(f"planner.max_depth must be an integer >= 1, got {depth!r}")
-    settings = cfg.collect.get("settings")
-    if settings is not None and (not isinstance(settings, int) or settings < 1):
-        raise ConfigError(f"collect.settings must be an integer >= 1, got {settings!r}")
+    inputs = cfg.get("inputs") or {}
+    needs_model = any(s in cfg.stages for s in ("learn", "plan", "execute", "sequences"))
+    if "collect" in cfg.stages or (needs_model and not inputs.get("model") and not inputs.get("dataset")):
+        from affexp.collection.config import CollectConfig
+
+        CollectConfig.from_config(cfg.collect)  # collect.settings=1000000000000 or =true: refused here
     if any(s in cfg.stages for s in ("plan", "execute")):
         _validate_goal_and_scenarios(cfg)
+
+
+def _is_int(value: Any) -> bool:
+    """An integer, and not a boolean (``True`` is an ``int`` to Python, not to a user)."""
+    return isinstance(value, int) and not isinstance(value, bool)
 
 
 def _validate_goal_and_scenarios(cfg: DictConfig) -> None:
@@ -138,13 +148,53 @@ def _collect(cfg: DictConfig, tracker: Tracker, recorder: Recorder) -> Any:
 
     explicit = (cfg.get("inputs") or {}).get("dataset")
     if explicit:
-        return Dataset.load(Path(explicit))
+        dataset = Dataset.load(Path(explicit))
+        check_fingerprint(dataset, cfg, f"inputs.dataset={explicit}")
+        return dataset
     d = stage_dir(cfg.cache_dir, "collect", collect_key(cfg))
     log.info("collect: %s %s settings in %s", "loading the" if is_complete(d) else "collecting",
              cfg.collect.settings, d)
-    with stage_lock(d):
-        return collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, d, tracker=tracker,
-                       recorder=recorder, progress=True)
+    with _cleaned_on_config_error(d), stage_lock(d):
+        dataset = collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, d, tracker=tracker,
+                          recorder=recorder, progress=True)
+    check_fingerprint(dataset, cfg, f"the dataset in {d}")
+    return dataset
+
+
+#: The parts of a collection's config its data depends on, compared with the job's.
+FINGERPRINT = ("simulator", "features", "sampler")
+
+
+def check_fingerprint(dataset: Any, cfg: DictConfig, what: str) -> None:
+    """The dataset was collected with this job's simulator, features and sampler; else one
+    line naming the keys that differ (a dataset made with ``features.smooth=1`` is not used
+    by a job that says ``features.smooth=5``). Datasets that record no config pass."""
+    from affexp.files import plain_config
+    from affexp.tracking import flatten
+
+    stored = dataset.manifest.get("config") or {}
+    if not stored:
+        return
+    job = collect_key(cfg)
+    differ = []
+    for part in FINGERPRINT:
+        a, b = (flatten({part: plain_config(side.get(part))}) for side in (stored, job))
+        differ += [f"{k}={a.get(k, '(none)')!s} (this job: {b.get(k, '(none)')!s})"
+                   for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
+    if differ:
+        shown = ", ".join(differ[:6]) + (f" and {len(differ) - 6} more" if len(differ) > 6 else "")
+        raise ConfigError(f"{what} was collected with {shown}; use this job's config for it (or collect again "
+                          f"without inputs.dataset)")
+
+
+@contextmanager
+def _cleaned_on_config_error(d: Path) -> Iterator[None]:
+    """A config error found inside a stage leaves no empty cache folder behind."""
+    try:
+        yield
+    except ConfigError:
+        remove_if_unused(d)
+        raise
 
 
 def _log_dataset(cfg: DictConfig, dataset: Any, tracker: Tracker, context: str) -> None:
@@ -164,7 +214,7 @@ def _learn(cfg: DictConfig, dataset: Any, tracker: Tracker) -> Any:
     log.info("learn: %s (clusterer=%s, classifier=%s) in %s",
              "loading the model" if is_complete(d) else f"fitting a model to {len(dataset)} instances",
              cfg.clusterer.name, cfg.classifier.name, d)
-    with stage_lock(d):
+    with _cleaned_on_config_error(d), stage_lock(d):
         return learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, d, tracker=tracker,
                      effect_predictor_cfg=cfg.effect_predictor, register_as=register_as)
 

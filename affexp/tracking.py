@@ -79,13 +79,21 @@ class Tracker:
         logging.getLogger("alembic").setLevel(logging.WARNING)
         logging.getLogger("mlflow.store.db.utils").setLevel(logging.CRITICAL)
         check_reachable(uri)
-        relocate_store(uri)
-        client = MlflowClient(tracking_uri=uri)
-        exp_id = ensure_experiment(client, experiment)
-        all_tags = dict(tags or {})
-        if parent_run_id:
-            all_tags["mlflow.parentRunId"] = parent_run_id
-        run = retry_locked(lambda: client.create_run(exp_id, run_name=run_name, tags=all_tags))
+        try:
+            relocate_store(uri)
+            client = MlflowClient(tracking_uri=uri)
+            exp_id = ensure_experiment(client, experiment)
+            end_orphaned_runs(client, exp_id)
+            all_tags = {**dict(tags or {}), **process_tags()}
+            if parent_run_id:
+                all_tags["mlflow.parentRunId"] = parent_run_id
+            run = retry_locked(lambda: client.create_run(exp_id, run_name=run_name, tags=all_tags))
+        except ConfigError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - any store MLflow cannot use is the user's tracking.uri
+            raise ConfigError(f"tracking.uri={uri} is not an MLflow tracking store MLflow can use "
+                              f"({_first_line(exc)}); give an MLflow server (http://host:port), a sqlite:/// "
+                              f"path or a folder, or unset it to use runs/mlflow.db") from None
         return cls(client, run.info.run_id, exp_id)
 
     @property
@@ -180,6 +188,70 @@ class Tracker:
     def end(self, status: str = "FINISHED") -> None:
         if self.enabled:
             retry_locked(lambda: self.client.set_terminated(self.run_id, status=status))
+
+    def discard(self, reason: str) -> None:
+        """End the run and move it to MLflow's trash (``mlflow gc`` deletes it, ``restore_run``
+        brings it back): a job that stopped at a config error was no real attempt."""
+        if self.enabled:
+            self.set_tags({"affexp.config_error": reason[:5000]})
+            retry_locked(lambda: self.client.set_terminated(self.run_id, status="FAILED"))
+            retry_locked(lambda: self.client.delete_run(self.run_id))
+
+
+# ------------------------------------------------------- runs of dead jobs
+HOST_TAG, PID_TAG, STARTED_TAG = "affexp.host", "affexp.pid", "affexp.pid_started"
+
+
+def _process_started(pid: int) -> str | None:
+    """When process ``pid`` started (to tell a reused pid), or None if it does not exist."""
+    try:
+        import psutil
+
+        return f"{psutil.Process(pid).create_time():.2f}"
+    except ImportError:  # pragma: no cover - psutil comes with rerun-sdk
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return None
+        except PermissionError:
+            pass
+        return ""
+    except Exception:  # noqa: BLE001 - psutil.NoSuchProcess, AccessDenied
+        return None
+
+
+def process_tags() -> dict[str, str]:
+    """Which process owns a run: this host, pid and the pid's start time."""
+    import socket
+
+    return {HOST_TAG: socket.gethostname(), PID_TAG: str(os.getpid()),
+            STARTED_TAG: _process_started(os.getpid()) or ""}
+
+
+def end_orphaned_runs(client: Any, experiment_id: str) -> int:
+    """Mark KILLED the RUNNING runs of this host whose process is gone (``kill -9``, a power
+    cut: nothing in the job could end its run). Returns how many."""
+    import socket
+
+    host = socket.gethostname().replace("'", "")
+    runs = retry_locked(lambda: client.search_runs(
+        [experiment_id], filter_string=f"attributes.status = 'RUNNING' and tags.`{HOST_TAG}` = '{host}'",
+        max_results=1000))
+    ended = 0
+    for run in runs:
+        tags = run.data.tags
+        try:
+            pid = int(tags.get(PID_TAG, ""))
+        except ValueError:
+            continue
+        started = _process_started(pid)
+        if started is not None and (not started or not tags.get(STARTED_TAG) or started == tags[STARTED_TAG]):
+            continue  # its process is alive
+        retry_locked(lambda r=run: client.set_tag(r.info.run_id, "affexp.ended_by",
+                                                  f"a later job: process {pid} on {host} had died"))
+        retry_locked(lambda r=run: client.set_terminated(r.info.run_id, status="KILLED"))
+        ended += 1
+    return ended
 
 
 def check_reachable(uri: str, timeout: float = 3.0) -> None:
@@ -325,6 +397,11 @@ def _hide_password(uri: str) -> str:
         netloc = f"{parts.username}:***@{parts.hostname}" + (f":{parts.port}" if parts.port else "")
         return urlunsplit(parts._replace(netloc=netloc))
     return uri
+
+
+def _first_line(exc: BaseException) -> str:
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    return lines[0][:300] if lines else type(exc).__name__
 
 
 def _metric_value(v: float | None) -> float:

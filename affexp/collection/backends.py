@@ -7,6 +7,10 @@ function of its setting indices and is written to its own files.
 
 from __future__ import annotations
 
+import os
+import signal
+import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
@@ -44,7 +48,40 @@ def _joblib(fn: Callable[[J], R], jobs: Sequence[J], workers: int) -> Iterator[R
     from joblib import Parallel, delayed
 
     parallel = Parallel(n_jobs=min(workers, len(jobs)), backend="loky", return_as="generator_unordered")
-    yield from parallel(delayed(fn)(job) for job in jobs)
+    yield from parallel(delayed(_in_worker)(fn, job, os.getpid()) for job in jobs)
+
+
+def _in_worker(fn: Callable[[J], R], job: J, driver: int) -> R:
+    """Run ``fn(job)`` in a loky worker that dies with its driver (see :func:`die_with_parent`)."""
+    die_with_parent(driver)
+    return fn(job)
+
+
+_watching: int | None = None
+
+
+def die_with_parent(parent: int, interval: float = 0.2) -> None:
+    """Make this worker process exit as soon as process ``parent`` (the driver) is gone.
+
+    loky keeps its workers for minutes after their driver was killed (``kill -9``), and
+    they go on computing the jobs already handed to them, writing into a dataset that the
+    next run is resuming; a thread that checks who the parent is every ``interval`` seconds
+    ends them instead. Ctrl-C is left to the driver (a terminal sends it to every process
+    of the group): workers ignore SIGINT, and go when the driver goes.
+    """
+    global _watching
+    if _watching == parent:
+        return
+    _watching = parent
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(interval)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="affexp-die-with-parent", daemon=True).start()
 
 
 def _ray(fn: Callable[[J], R], jobs: Sequence[J], workers: int, address: str | None) -> Iterator[R]:

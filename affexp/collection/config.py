@@ -8,6 +8,7 @@ run asking for 8.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -39,6 +40,26 @@ def plain(node: Mapping[str, Any] | Any) -> dict[str, Any]:
     return value
 
 
+#: Worker processes per CPU core a local (joblib) collection may start: a few more than the
+#: cores is harmless, a thousand processes would take the machine down.
+MAX_WORKERS_PER_CPU = 4
+#: Settings per block at most: a worker holds its whole block in memory (25 settings of the
+#: thesis' size are ~40 MB), so a block of millions would exhaust it.
+MAX_CHUNK_SIZE = 1000
+
+
+def _count(d: Mapping[str, Any], name: str, low: int, high: int | None = None, hint: str = "") -> int:
+    """``d[name]`` as an integer in ``[low, high]``; booleans, floats and text are refused."""
+    value = d[name]
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(f"collect.{name} must be an integer >= {low}, got {value!r}")
+    if value < low:
+        raise ConfigError(f"collect.{name} must be >= {low}, got {value}")
+    if high is not None and value > high:
+        raise ConfigError(f"collect.{name}={value} is above {high}{hint}")
+    return value
+
+
 @dataclass(frozen=True)
 class CollectConfig:
     settings: int
@@ -48,27 +69,36 @@ class CollectConfig:
     record_interactions: int
     sampler: dict[str, Any]
     ray_address: str | None = None
+    max_settings: int = 100_000
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> "CollectConfig":
+        """Checked before anything is allocated: ``collect.settings=1000000000000`` or ``=true``
+        is a one-line error, not a chunk plan that fills the memory."""
         d = plain(node)
-        known = {"settings", "chunk_size", "workers", "backend", "record_interactions", "sampler", "ray_address"}
+        optional = {"ray_address", "max_settings"}
+        known = {"settings", "chunk_size", "workers", "backend", "record_interactions", "sampler"} | optional
         extra = set(d) - known
         if extra:
             raise ConfigError(f"unknown key(s) {sorted(extra)} in collect; known: {sorted(known)}")
-        missing = known - {"ray_address"} - set(d)
+        missing = known - optional - set(d)
         if missing:
             raise ConfigError(f"collect is missing {sorted(missing)}; see conf/collect/default.yaml")
-        cfg = cls(settings=int(d["settings"]), chunk_size=int(d["chunk_size"]), workers=int(d["workers"]),
-                  backend=str(d["backend"]), record_interactions=int(d["record_interactions"]),
-                  sampler=dict(d["sampler"]), ray_address=d.get("ray_address"))
-        for name in ("settings", "chunk_size", "workers"):
-            if getattr(cfg, name) < 1:
-                raise ConfigError(f"collect.{name} must be >= 1, got {getattr(cfg, name)}")
-        if cfg.record_interactions < 0:
-            raise ConfigError(f"collect.record_interactions must be >= 0, got {cfg.record_interactions}")
-        if cfg.backend not in BACKENDS:
-            raise ConfigError(f"unknown collect.backend {cfg.backend!r}; choose one of {', '.join(BACKENDS)}")
+        cap = _count({"max_settings": d.get("max_settings", cls.max_settings)}, "max_settings", 1)
+        backend = d["backend"]
+        if backend not in BACKENDS:
+            raise ConfigError(f"unknown collect.backend {backend!r}; choose one of {', '.join(BACKENDS)}")
+        cpus = os.cpu_count() or 1
+        max_workers = MAX_WORKERS_PER_CPU * cpus if backend == "joblib" else None
+        if not isinstance(d["sampler"], Mapping):
+            raise ConfigError(f"collect.sampler must be a sampler config (collect/sampler=...), got {d['sampler']!r}")
+        cfg = cls(settings=_count(d, "settings", 1, cap, f", collect.max_settings (the budget: every later stage holds "
+                                  f"each setting's scene and outcomes in memory); raise that to collect more"),
+                  chunk_size=_count(d, "chunk_size", 1, MAX_CHUNK_SIZE, " (a worker holds its whole block in memory)"),
+                  workers=_count(d, "workers", 1, max_workers,
+                                 f" ({MAX_WORKERS_PER_CPU} x the {cpus} CPU cores of this machine) for backend=joblib"),
+                  backend=str(backend), record_interactions=_count(d, "record_interactions", 0),
+                  sampler=dict(d["sampler"]), ray_address=d.get("ray_address"), max_settings=cap)
         build_sampler(cfg.sampler)  # fail here, not in a worker
         return cfg
 

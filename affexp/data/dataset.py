@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from affexp.data import arrays
-from affexp.data.blocks import BLOCK_DIR, BlockData, check_files, instance_slots, read_block_record, write_block
+from affexp.data.blocks import BLOCK_DIR, BlockData, block_path, check_files, instance_slots, read_block_record, write_block
 from affexp.data.hashing import dataset_hash, feature_digest, raw_digest
 from affexp.data.matrix import FeatureMatrix
 from affexp.data.records import FEATURE_DTYPE, InstanceRecord, SettingRecord, ranges_from_codes
@@ -63,12 +63,24 @@ class Dataset:
     @classmethod
     def load(cls, root: str | Path) -> "Dataset":
         """Open the dataset under ``root``; a missing, truncated or altered file is a
-        :class:`DataError` naming it. Sizes are checked here; :meth:`verify` re-hashes."""
+        :class:`DataError` naming it. Every file is checked here against its recorded size
+        and CRC-32, every block record against the manifest; :meth:`verify` re-hashes the data."""
         root = Path(root)
         manifest = read_manifest(root)
-        records = [read_block_record(root, int(b["first"])) for b in manifest["blocks"]]
+        records = []
+        for b in manifest["blocks"]:
+            first = int(b["first"])
+            if "sha256" in b and _sha256(block_path(root, first)) not in (b["sha256"], None):
+                raise DataError(f"{block_path(root, first)} was altered since the dataset was finished (its SHA-256 "
+                                f"differs from the manifest's); re-run the collection to re-create it")
+            records.append(read_block_record(root, first))
         for r in records:
-            check_files(root, r, deep=False)
+            check_files(root, r, deep=True)  # every file's CRC-32: ~1 s a GB, so always
+        raw_d = [d for r in records for d in r["raw_digests"]]
+        feat_d = [d for r in records for d in r["feat_digests"]]
+        if dataset_hash(manifest["layout_fingerprint"], raw_d, feat_d) != manifest["hash"]:
+            raise DataError(f"the block records under {root / BLOCK_DIR} do not add up to the hash in "
+                            f"{root / MANIFEST}; re-run the collection")
         return cls(root, manifest, records, arrays.open_group(root))
 
     @classmethod
@@ -210,6 +222,15 @@ class Dataset:
     def __repr__(self) -> str:
         counts = ", ".join(f"{a}: {n}" for a, n in self.manifest["counts"].items())
         return f"Dataset({self.root}, {len(self)} instances [{counts}], {self.layout.n_features} features)"
+
+
+def _sha256(path: Path) -> str | None:
+    import hashlib
+
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except FileNotFoundError:
+        return None
 
 
 def _vocabulary(records: Sequence[SettingRecord]) -> list[str]:

@@ -94,7 +94,7 @@ def finalize(root: Path, plan: Sequence[tuple[int, int]], extra: Mapping[str, An
         "has_raw": min(attrs["scan_shape"]) > 0,
         "layout": attrs["layout"],
         "layout_fingerprint": attrs["layout_fingerprint"],
-        "blocks": [{"first": r["first"], "count": r["count"],
+        "blocks": [{"first": r["first"], "count": r["count"], "sha256": _record_sha256(root, r["first"]),
                     "instances": sum(len(s["instances"]) for s in r["settings"])} for r in records],
         "store": {"path": arrays.STORE, "block_settings": int(attrs["block_settings"]), "actions": attrs["actions"],
                   "codec": "blosc zstd level 3 + crc32c, zarr v3 shards", "column_block": arrays.COLUMN_BLOCK},
@@ -116,6 +116,12 @@ SELF_HASH = "manifest_sha256"
 def _manifest_digest(manifest: Mapping[str, Any]) -> str:
     body = {k: v for k, v in manifest.items() if k != SELF_HASH}
     return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def _record_sha256(root: Path, first: int) -> str:
+    """The block record's digest: the manifest vouches for each record (scenes, outcomes,
+    file sizes and CRC-32s), so ``Dataset.load`` can tell an edited record."""
+    return hashlib.sha256(block_path(root, first).read_bytes()).hexdigest()
 
 
 def _remove_strays(root: Path, plan: Sequence[tuple[int, int]]) -> None:

@@ -19,7 +19,7 @@ from affexp.files import atomic_file, atomic_write_bytes, atomic_write_text, con
 from affexp.files import plain_config as _plain
 
 __all__ = ["COMPLETE", "atomic_file", "atomic_write_bytes", "atomic_write_text", "config_hash", "is_complete",
-           "mark_complete", "stage_dir", "stage_lock"]
+           "mark_complete", "remove_if_unused", "stage_dir", "stage_lock"]
 
 COMPLETE = "COMPLETE"
 
@@ -30,8 +30,30 @@ def stage_dir(cache_dir: str | Path, stage: str, parts: Mapping[str, Any]) -> Pa
     d.mkdir(parents=True, exist_ok=True)
     cfg = d / "config.json"
     if not cfg.exists():
-        atomic_write_text(cfg, json.dumps(_plain(parts), sort_keys=True, indent=1, default=str))
+        # Written before the stage lock is taken, so its temporary file goes one folder up:
+        # a job holding the lock removes every half-written ``.*.tmp`` inside ``d``.
+        atomic_write_text(cfg, json.dumps(_plain(parts), sort_keys=True, indent=1, default=str), tmp_dir=d.parent)
     return d
+
+
+#: What a stage folder holds before its stage has written anything.
+_BOOKKEEPING = ("config.json", ".lock", ".collect.lock", ".store.lock")
+
+
+def remove_if_unused(d: str | Path) -> bool:
+    """Remove stage folder ``d`` if its stage wrote nothing into it (a config error found
+    inside the stage): no empty cache folder is left behind. Returns whether it was removed."""
+    import shutil
+
+    d = Path(d)
+    try:
+        names = [p.name for p in d.iterdir()]
+    except FileNotFoundError:
+        return False
+    if any(n not in _BOOKKEEPING and not (n.startswith(".") and n.endswith(".tmp")) for n in names):
+        return False
+    shutil.rmtree(d, ignore_errors=True)
+    return True
 
 
 def is_complete(d: Path) -> bool:

@@ -12,6 +12,7 @@ resumed run keeps it whatever ``collect.chunk_size`` says. A lock file serialise
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import logging
 import time
 from collections.abc import Mapping, Sequence
@@ -28,12 +29,12 @@ from affexp.collection.worker import ChunkJob, ChunkResult, ReextractJob, run_ch
 from affexp.data import arrays
 from affexp.data.blocks import block_path, check_block
 from affexp.data.dataset import Dataset
-from affexp.data.store import MANIFEST, chunk_plan, finalize, remove_partial_files
+from affexp.data.store import MANIFEST, chunk_plan, finalize, read_manifest, remove_partial_files
 from affexp.errors import DataError
 from affexp.files import file_lock
 from affexp.progress import Progress
 from affexp.recording import Recorder
-from affexp.stages.cache import is_complete, mark_complete
+from affexp.stages.cache import COMPLETE, is_complete, mark_complete
 from affexp.tracking import Tracker
 
 __all__ = ["collect", "collect_settings_hash_parts", "reextract_features"]
@@ -45,6 +46,30 @@ def _locked(out_dir: Path) -> contextlib.AbstractContextManager[None]:
     """Exclusive use of ``out_dir`` while writing it. Its own file, not ``stage_lock``'s
     ``.lock``: a caller holding that one in this process must not deadlock against us."""
     return file_lock(out_dir / ".collect.lock", waiting=f"another job is writing {out_dir}; waiting for it")
+
+
+def _cached(out_dir: Path) -> Dataset | None:
+    """The finished dataset in ``out_dir``, if there is one and it is intact. A damaged one
+    (a file that fails its CRC-32, an edited block record) is not reported forever: its
+    manifest and the records the manifest no longer vouches for are removed, and the
+    collection resumes, redoing only the damaged blocks (same dataset, same hash)."""
+    if not is_complete(out_dir):
+        return None
+    try:
+        return Dataset.load(out_dir)
+    except DataError as exc:
+        log.warning("collect: the cached dataset is damaged (%s); collecting the damaged blocks again", exc)
+    try:
+        manifest = read_manifest(out_dir)
+    except DataError:
+        manifest = {"blocks": []}
+    for b in manifest["blocks"]:
+        path = block_path(out_dir, int(b["first"]))
+        if path.exists() and "sha256" in b and hashlib.sha256(path.read_bytes()).hexdigest() != b["sha256"]:
+            path.unlink()
+    for name in (COMPLETE, MANIFEST):
+        (out_dir / name).unlink(missing_ok=True)
+    return None
 
 
 def _actions_of(simulator_cfg: Mapping[str, Any]) -> tuple[str, ...]:
@@ -133,8 +158,8 @@ def collect(settings: Mapping[str, Any], simulator_cfg: Mapping[str, Any], featu
     parts = collect_settings_hash_parts(settings, simulator_cfg, features_cfg, check_seed(seed))
     out_dir = Path(out_dir)
     with _locked(out_dir):
-        if is_complete(out_dir):
-            dataset = Dataset.load(out_dir)
+        dataset = _cached(out_dir)
+        if dataset is not None:
             _report(tracker, dataset, [], 0.0, {"cached": 1})
             record_interactions(dataset, simulator_cfg, recorder, cfg.record_interactions)
             return dataset

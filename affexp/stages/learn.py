@@ -22,7 +22,8 @@ from affexp.learning import figures, mlflow_flavor
 from affexp.learning.fit import STEPS, fit_affordance_model
 from affexp.learning.model import AffordanceModel
 from affexp.learning.settings import LearnSettings
-from affexp.stages.cache import is_complete, mark_complete
+from affexp.errors import DataError
+from affexp.stages.cache import COMPLETE, is_complete, mark_complete
 from affexp.tracking import Tracker
 
 MODEL_FILE = "model.affexp"
@@ -81,8 +82,13 @@ def learn(dataset: Any, settings: Mapping[str, Any], clusterer_cfg: Mapping[str,
     path = out_dir / MODEL_FILE
     cached = is_complete(out_dir)
     if cached:
-        model = AffordanceModel.load(path, layout=dataset.layout)
-    else:
+        try:
+            model = AffordanceModel.load(path, layout=dataset.layout)
+        except DataError as exc:  # a damaged cache is recomputed, not reported forever
+            log.warning("learn: the cached model is damaged (%s); fitting it again", exc)
+            (out_dir / COMPLETE).unlink(missing_ok=True)
+            cached = False
+    if not cached:
         model = fit_affordance_model(dataset.entities, dataset.effects, dataset.actions, dataset.layout,
                                      clusterer=clusterer_cfg, classifier=classifier_cfg, settings=s, seed=int(seed),
                                      effect_predictor=effect_predictor_cfg)

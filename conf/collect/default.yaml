@@ -14,6 +14,10 @@ defaults:
 # scenes) ~3 minutes. With 300 settings the model was clearly worse (lift and approach
 # plans failed), so the smaller size is left to `collect.settings=300` or debug=tiny.
 settings: 1000
+# A budget, not a size: more settings than this are refused before anything is allocated.
+# Every later stage holds each setting's scene and outcomes in memory (~15 KB a setting),
+# so 100 000 settings (500 000 instances, 10 x collect=large) are ~1.5 GB; raise it on purpose.
+max_settings: 100000
 # Settings per block: the unit of parallel work and of resuming (a kill loses at most one
 # block per worker), one zarr shard per array. 25 settings are ~40 MB before compression
 # (~2.5 MB after) at 180 x 180 rays and 35 k features, and give 40 blocks here (enough

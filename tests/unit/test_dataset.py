@@ -143,14 +143,24 @@ def test_a_truncated_shard_is_named(tmp_path: Path) -> None:
 def test_a_flipped_byte_is_caught_on_read_and_by_verify(tmp_path: Path) -> None:
     ds = write_dataset(tmp_path / "d", records(6), LAYOUT, chunk_size=3)
     shard = ds.root / "store.zarr" / "effects" / "c" / "0" / "0" / "0"
+    opened = Dataset.load(ds.root)
     data = bytearray(shard.read_bytes())
     data[len(data) // 3] ^= 0xFF
-    shard.write_bytes(bytes(data))
-    damaged = Dataset.load(ds.root)  # same size: only the checksums can tell
+    shard.write_bytes(bytes(data))  # same size: only the checksums can tell
     with pytest.raises(DataError, match="effects/c/0/0/0 is corrupt"):
-        damaged.verify()
+        Dataset.load(ds.root)  # the file's CRC-32, on every load
+    with pytest.raises(DataError, match="effects/c/0/0/0 is corrupt"):
+        opened.verify()
     with pytest.raises(DataError, match="effects in .* cannot be read"):
-        np.asarray(damaged.effects)
+        np.asarray(opened.effects)  # altered after loading: zarr's chunk CRC-32C, on read
+
+
+def test_an_edited_block_record_is_caught_on_load(tmp_path: Path) -> None:
+    ds = write_dataset(tmp_path / "d", records(6), LAYOUT, chunk_size=3)
+    record = ds.root / "blocks" / "block-0000003.json"
+    record.write_text(record.read_text().replace('"sim_seed":', '"sim_seed": 1, "x":', 1))
+    with pytest.raises(DataError, match="block-0000003.json was altered"):
+        Dataset.load(ds.root)
 
 
 def test_a_missing_block_record_is_named(tmp_path: Path) -> None:
