@@ -97,6 +97,10 @@ def explain_hydra_error(exc: BaseException) -> str:
 
     if isinstance(exc, MissingConfigException) and exc.missing_cfg_file and exc.options is not None:
         group, _, option = exc.missing_cfg_file.rpartition("/")
+        if ".." in exc.missing_cfg_file.split("/"):
+            top = exc.missing_cfg_file.split("/")[0]
+            return (f"{top}={exc.missing_cfg_file[len(top) + 1:]!r} is a path; {top} takes a config name, one of "
+                    f"{', '.join(exc.options) or '(none)'}")
         if group:
             registered = registry.missing_config_message(group, option)
             if registered:

@@ -46,6 +46,10 @@ def validate_config(cfg: DictConfig) -> None:
         from affexp.collection.config import CollectConfig
 
         CollectConfig.from_config(cfg.collect)  # collect.settings=1000000000000 or =true: refused here
+    if needs_model and not inputs.get("model"):
+        from affexp.learning.settings import LearnSettings
+
+        LearnSettings.from_mapping(_plain(cfg.learn))
     if any(s in cfg.stages for s in ("plan", "execute")):
         _validate_goal_and_scenarios(cfg)
 

@@ -401,7 +401,7 @@ def _hide_password(uri: str) -> str:
 
 def _first_line(exc: BaseException) -> str:
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-    return lines[0][:300] if lines else type(exc).__name__
+    return lines[0][:160] if lines else type(exc).__name__
 
 
 def _metric_value(v: float | None) -> float:

@@ -57,6 +57,9 @@ class SceneObject:
             raise ConfigError(f"object mass must be positive, got {self.mass}")
         if len(self.position) != 2:
             raise ConfigError(f"object position is (x, y), got {list(self.position)}")
+        if not all(math.isfinite(v) for v in (*self.position, self.yaw, *(() if self.z is None else (self.z,)))):
+            raise ConfigError(f"object position, yaw and z must be finite numbers, got position "
+                              f"{list(self.position)}, yaw {self.yaw}, z {self.z}")
         object.__setattr__(self, "size", tuple(float(s) for s in self.size))
         object.__setattr__(self, "position", tuple(float(p) for p in self.position))
 
@@ -80,19 +83,28 @@ class SceneObject:
         return d
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "SceneObject":
+    def from_dict(cls, d: Any, where: str = "object") -> "SceneObject":
+        """From plain data, every field type-checked: a :class:`ConfigError` names the field
+        (``where.size``) and what it must be."""
+        if not isinstance(d, dict):
+            raise ConfigError(f"{where} must be a mapping with shape, size and position, got {_shown(d)}")
         known = {"shape", "size", "position", "yaw", "mass", "z"}
         extra = set(d) - known
         if extra:
-            raise ConfigError(f"unknown object key(s) {sorted(extra)}; known: {sorted(known)}")
-        return cls(
-            shape=str(d["shape"]),
-            size=tuple(float(s) for s in d["size"]),
-            position=tuple(float(p) for p in d["position"]),
-            yaw=float(d.get("yaw", 0.0)),
-            mass=float(d.get("mass", 1.0)),
-            z=None if d.get("z") is None else float(d["z"]),
-        )
+            raise ConfigError(f"{where} has unknown object key(s) {sorted(map(str, extra))}; known: {sorted(known)}")
+        missing = [k for k in ("shape", "size", "position") if k not in d]
+        if missing:
+            raise ConfigError(f"{where} is missing {', '.join(missing)} (an object needs shape, size and position)")
+        if not isinstance(d["shape"], str):
+            raise ConfigError(f"{where}.shape must be one of {', '.join(SHAPES)}, got {_shown(d['shape'])}")
+        try:
+            return cls(shape=d["shape"], size=_numbers(d["size"], f"{where}.size"),
+                       position=_numbers(d["position"], f"{where}.position"),
+                       yaw=_number(d.get("yaw", 0.0), f"{where}.yaw"), mass=_number(d.get("mass", 1.0), f"{where}.mass"),
+                       z=None if d.get("z") is None else _number(d["z"], f"{where}.z"))
+        except ConfigError as exc:
+            text = str(exc)
+            raise ConfigError(text if text.startswith(where) else f"{where}: {text}") from None
 
 
 @dataclass(frozen=True)
@@ -113,14 +125,19 @@ class Scene:
         }
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> "Scene":
+    def from_dict(cls, d: Any, where: str = "scene") -> "Scene":
+        if not isinstance(d, dict):
+            raise ConfigError(f"{where} must be a mapping with objects (and crane_load), got {_shown(d)}")
         extra = set(d) - {"objects", "crane_load"}
         if extra:
-            raise ConfigError(f"unknown scene key(s) {sorted(extra)}; known: ['crane_load', 'objects']")
-        load = d.get("crane_load")
+            raise ConfigError(f"{where} has unknown scene key(s) {sorted(map(str, extra))}; "
+                              f"known: ['crane_load', 'objects']")
+        objects, load = d.get("objects") or [], d.get("crane_load")
+        if not isinstance(objects, list):
+            raise ConfigError(f"{where}.objects must be a list of objects, got {_shown(objects)}")
         return cls(
-            objects=tuple(SceneObject.from_dict(o) for o in d.get("objects") or ()),
-            crane_load=None if load is None else SceneObject.from_dict(load),
+            objects=tuple(SceneObject.from_dict(o, f"{where}.objects[{i}]") for i, o in enumerate(objects)),
+            crane_load=None if load is None else SceneObject.from_dict(load, f"{where}.crane_load"),
         )
 
     def to_json(self) -> str:
@@ -131,6 +148,30 @@ class Scene:
         import yaml
 
         return cls.from_dict(yaml.safe_load(Path(path).read_text()))
+
+
+def _shown(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _number(value: Any, where: str) -> float:
+    """A finite number (not a boolean, not text): YAML's ``.nan``, ``true`` or ``"1"`` are refused."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{where} must be a number, got {_shown(value)}")
+    try:
+        number = float(value)
+    except OverflowError:
+        raise ConfigError(f"{where} must be a finite number, got {_shown(value)}") from None
+    if not math.isfinite(number):
+        raise ConfigError(f"{where} must be a finite number, got {value}")
+    return number
+
+
+def _numbers(value: Any, where: str) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)):
+        raise ConfigError(f"{where} must be a list of numbers, got {_shown(value)}")
+    return tuple(_number(v, f"{where}[{i}]") for i, v in enumerate(value))
 
 
 @dataclass(frozen=True)

@@ -78,13 +78,18 @@ class GoalConfigs:
         return dict(self._cache[name])
 
     def _load(self, name: str) -> dict[str, Any]:
+        from affexp.execution.scenarios import check_goal_name
+        from affexp.userfiles import read_data_file
+
+        check_goal_name(name, "a scenario's goal")  # a config name: never a path out of conf/goal
         for pkg in _config_packages():
             f = _goal_file(pkg, name)
             if f is not None:
-                node = OmegaConf.create(f.read_text())
-                d = OmegaConf.to_container(node, resolve=True)
-                if not isinstance(d, dict):
+                with resources.as_file(f) as path:
+                    data = read_data_file(path, "goal file")  # size limit, no YAML aliases
+                if not isinstance(data, dict):
                     raise ConfigError(f"goal file {pkg}/goal/{name}.yaml is not a mapping")
+                d = OmegaConf.to_container(OmegaConf.create(data), resolve=True)
                 d.setdefault("name", name)
                 return d
         raise ConfigError(f"unknown goal {name!r} in a scenario; available goals: {', '.join(available_goals())}")

@@ -18,7 +18,8 @@ A scenario file (YAML or JSON) is either a list of scenarios or a mapping with a
 
 from __future__ import annotations
 
-import json
+import re
+from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -53,19 +54,50 @@ class Scenario:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any], index: int = 0, where: str = "scenario") -> "Scenario":
+        """One scenario of a file, every field type-checked: a :class:`ConfigError` names
+        the file (``where``), the scenario and the field."""
         if not isinstance(d, Mapping):
-            raise ConfigError(f"{where}: scenario {index} must be a mapping with a 'scene', got {d!r}")
+            raise ConfigError(f"{where}: scenario {index} must be a mapping with a 'scene', got {_shown(d)}")
+        name = d.get("name")
+        label = f"{where}: scenario {index}" + (f" ({name!r})" if isinstance(name, str) else "")
         extra = set(d) - _KEYS
         if extra:
-            raise ConfigError(f"{where}: scenario {index} has unknown key(s) {sorted(extra)}; known: {sorted(_KEYS)}")
+            raise ConfigError(f"{label} has unknown key(s) {sorted(map(str, extra))}; known: {sorted(_KEYS)}")
+        if name is not None and (not isinstance(name, str) or not name.strip()):
+            raise ConfigError(f"{label}: name must be a non-empty string, got {_shown(name)}")
         expect = d.get("expect_plan")
         if expect is not None and not isinstance(expect, bool):
-            raise ConfigError(f"{where}: scenario {index} expect_plan must be true or false, got {expect!r}")
+            raise ConfigError(f"{label}: expect_plan must be true or false, got {_shown(expect)}")
         goal = d.get("goal")
-        return cls(name=str(d.get("name") or f"scenario-{index}"),
-                   scene=Scene.from_dict(dict(d.get("scene") or {})),
-                   goal=None if goal is None else str(goal), expect_plan=expect,
-                   meta=dict(d.get("meta") or {}))
+        if goal is not None:
+            check_goal_name(goal, f"{label}: goal")
+        meta = d.get("meta")
+        if meta is not None and not isinstance(meta, Mapping):
+            raise ConfigError(f"{label}: meta must be a mapping of values to copy to the results, got {_shown(meta)}")
+        scene = d.get("scene")
+        try:
+            parsed = Scene.from_dict({} if scene is None else scene)
+        except ConfigError as exc:
+            raise ConfigError(f"{label}: {exc}") from None
+        return cls(name=name or f"scenario-{index}", scene=parsed, goal=goal, expect_plan=expect,
+                   meta=dict(meta or {}))
+
+
+#: What a goal name may be: a config name (``conf/goal/<name>.yaml``), never a path.
+_GOAL_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}$")
+
+
+def check_goal_name(goal: Any, where: str = "goal") -> str:
+    """``goal`` if it is a goal config name (letters, digits, ``_ . -``; no ``/``, no ``..``)."""
+    if not isinstance(goal, str) or not _GOAL_NAME.match(goal) or ".." in goal:
+        raise ConfigError(f"{where} must be a goal config name such as 'advance' (conf/goal/<name>.yaml), "
+                          f"not a path, got {_shown(goal)}")
+    return goal
+
+
+def _shown(value: Any, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def parse_scenarios(data: Any, where: str = "scenarios") -> list[Scenario]:
@@ -74,28 +106,21 @@ def parse_scenarios(data: Any, where: str = "scenarios") -> list[Scenario]:
         if "scenarios" not in data:
             raise ConfigError(f"{where}: a scenario file needs a top-level 'scenarios:' list")
         data = data["scenarios"]
-    if not isinstance(data, Sequence) or isinstance(data, str) or not data:
-        raise ConfigError(f"{where}: expected a non-empty list of scenarios")
+    if not isinstance(data, list) or not data:
+        raise ConfigError(f"{where}: expected a non-empty list of scenarios, got {_shown(data)}")
     out = [Scenario.from_dict(d, i, where) for i, d in enumerate(data)]
-    names = [s.name for s in out]
-    dupes = sorted({n for n in names if names.count(n) > 1})
+    dupes = sorted(n for n, k in Counter(s.name for s in out).items() if k > 1)
     if dupes:
-        raise ConfigError(f"{where}: scenario names must be unique; repeated: {dupes}")
+        raise ConfigError(f"{where}: scenario names must be unique; repeated: {dupes[:5]}")
     return out
 
 
 def read_scenario_file(path: str | Path) -> list[Scenario]:
-    """Scenarios from a ``.yaml``/``.yml``/``.json`` file."""
-    path = Path(path)
-    import yaml
+    """Scenarios from a ``.yaml``/``.yml``/``.json`` file (at most
+    :data:`affexp.userfiles.MAX_BYTES`, no YAML aliases: see :mod:`affexp.userfiles`)."""
+    from affexp.userfiles import read_data_file
 
-    text = path.read_text()
-    try:
-        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
-    except (ValueError, yaml.YAMLError) as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ConfigError(f"scenario file {path} is not valid {path.suffix[1:] or 'YAML'}: {first}") from None
-    return parse_scenarios(data, str(path))
+    return parse_scenarios(read_data_file(path, "scenario file"), f"scenario file {path}")
 
 
 def packaged_scenario_files() -> dict[str, Any]:

@@ -132,8 +132,12 @@ class FeatureLayout:
                 if part in ("*", ":", ""):
                     indexer.append(slice(None))
                 elif ":" in part:
-                    lo, hi = part.split(":", 1)
-                    indexer.append(slice(int(lo) if lo else None, int(hi) if hi else None))
+                    lo_text, hi_text = part.split(":", 1)
+                    lo, hi = int(lo_text) if lo_text else 0, int(hi_text) if hi_text else dim
+                    if not 0 <= lo < hi <= dim:  # no Python-style negative or clipped bounds
+                        raise ConfigError(f"feature pattern {pattern!r}: range {part!r} is not within 0:{dim} "
+                                          f"(lo:hi with 0 <= lo < hi <= {dim})")
+                    indexer.append(slice(lo, hi))
                 else:
                     i = int(part)
                     if not 0 <= i < dim:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +53,8 @@ def remove_if_unused(d: str | Path) -> bool:
     if any(n not in _BOOKKEEPING and not (n.startswith(".") and n.endswith(".tmp")) for n in names):
         return False
     shutil.rmtree(d, ignore_errors=True)
+    with suppress(OSError):
+        d.parent.rmdir()  # <cache>/<stage>/, if that was its only folder
     return True
 
 
