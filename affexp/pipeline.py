@@ -186,6 +186,7 @@ def check_fingerprint(dataset: Any, cfg: DictConfig, what: str) -> None:
         differ += [f"{k}={a.get(k, '(none)')!s} (this job: {b.get(k, '(none)')!s})"
                    for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)]
     if differ:
+        differ.sort(key=lambda d: ".name=" not in d)  # another component first, then its settings
         shown = ", ".join(differ[:6]) + (f" and {len(differ) - 6} more" if len(differ) > 6 else "")
         raise ConfigError(f"{what} was collected with {shown}; use this job's config for it (or collect again "
                           f"without inputs.dataset)")

@@ -56,7 +56,8 @@ class MlflowSweepCallback(Callback):
         if not _jobs_compose(config):
             return  # the sweeper reports the bad value itself, before any job runs
         overrides = [str(o) for o in config.hydra.overrides.task]
-        sweeper_params = OmegaConf.to_container(config.hydra.sweeper.get("params") or {}, resolve=False)
+        params = config.hydra.sweeper.get("params")  # None for the basic sweeper without params
+        sweeper_params = OmegaConf.to_container(params, resolve=False) if params else {}
         try:
             self.parent = start_parent(config.tracking, overrides, {str(k): str(v) for k, v in sweeper_params.items()},
                                        sweep_dir=str(config.hydra.sweep.dir))
@@ -115,8 +116,12 @@ def find_parent(tracking: Any, sweep_dir: str) -> tuple[str, list[str]] | None:
 
     from affexp.tracking import retry_locked
 
-    client = MlflowClient(tracking_uri=_uri(tracking))
-    exp = client.get_experiment_by_name(tracking.get("experiment", "affexp"))
+    from affexp.tracking import store_setup_lock
+
+    uri = _uri(tracking)
+    with store_setup_lock(uri):  # the first use of a new SQLite store creates its tables
+        client = MlflowClient(tracking_uri=uri)
+        exp = client.get_experiment_by_name(tracking.get("experiment", "affexp"))
     if exp is None:
         return None
     runs = retry_locked(lambda: client.search_runs(

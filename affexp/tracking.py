@@ -80,9 +80,10 @@ class Tracker:
         logging.getLogger("mlflow.store.db.utils").setLevel(logging.CRITICAL)
         check_reachable(uri)
         try:
-            relocate_store(uri)
-            client = MlflowClient(tracking_uri=uri)
-            exp_id = ensure_experiment(client, experiment)
+            with store_setup_lock(uri):  # parallel jobs on a new SQLite file: one creates its tables
+                relocate_store(uri)
+                client = MlflowClient(tracking_uri=uri)
+                exp_id = ensure_experiment(client, experiment)
             end_orphaned_runs(client, exp_id)
             all_tags = {**dict(tags or {}), **process_tags()}
             if parent_run_id:
@@ -252,6 +253,17 @@ def end_orphaned_runs(client: Any, experiment_id: str) -> int:
         retry_locked(lambda r=run: client.set_terminated(r.info.run_id, status="KILLED"))
         ended += 1
     return ended
+
+
+def store_setup_lock(uri: str) -> Any:
+    """A lock beside a SQLite store while it is opened (MLflow creates and migrates its tables
+    on first use, and two processes doing that at once fail); nothing for other stores."""
+    from contextlib import nullcontext
+
+    from affexp.files import file_lock
+
+    db = _sqlite_path(uri)
+    return file_lock(db.with_name(db.name + ".lock")) if db is not None else nullcontext()
 
 
 def check_reachable(uri: str, timeout: float = 3.0) -> None:

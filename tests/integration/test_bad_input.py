@@ -6,6 +6,8 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
+import time
 from pathlib import Path
 
 import pytest
@@ -13,10 +15,35 @@ import pytest
 AFFEXP = Path(sys.executable).with_name("affexp")
 
 
-def _affexp(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    env = {**os.environ, "AFFEXP_CACHE": str(cwd / "cache")}
+#: The most memory a job stopped by a bad input may take (peak RSS of the process and the
+#: workers it waited for): a `debug=kinematic` job that learns a model peaks near 600 MB.
+MEMORY_LIMIT_MB = 1000
+
+
+def _affexp(args: list[str], cwd: Path, timeout: float = 600, env: dict[str, str] | None = None
+            ) -> subprocess.CompletedProcess:
+    """Run the CLI; the result also carries ``peak_mb``, the peak RSS of the job (``os.wait4``:
+    the process and the workers it waited for)."""
+    env = {**os.environ, "AFFEXP_CACHE": str(cwd / "cache"), **(env or {})}
     env.pop("MLFLOW_TRACKING_URI", None)
-    return subprocess.run([str(AFFEXP), *args], cwd=cwd, capture_output=True, text=True, env=env, timeout=600)
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        proc = subprocess.Popen([str(AFFEXP), *args], cwd=cwd, stdout=out, stderr=err, text=True, env=env)
+        deadline = time.monotonic() + timeout
+        while True:
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.monotonic() > deadline:
+                proc.kill()
+                proc.wait()
+                raise subprocess.TimeoutExpired(proc.args, timeout)
+            time.sleep(0.02)
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        done = subprocess.CompletedProcess(proc.args, proc.returncode, out.read(), err.read())
+    done.peak_mb = usage.ru_maxrss / 1024  # type: ignore[attr-defined]
+    return done
 
 
 #: Progress lines a stage may print before it meets the problem (affexp/progress.py).
@@ -49,6 +76,18 @@ CONFIG_MISTAKES = [
     (["stages=[collect,dream]"], ["unknown stage", "dream"]),
     (["hydra/launcher=submitit_slurm"], ["unknown hydra/launcher 'submitit_slurm'", "affexp[submitit]"]),
     (["tracking.uri=http://127.0.0.1:9", "stages=[collect]"], ["MLflow server http://127.0.0.1:9 is unreachable"]),
+    (["tracking.uri=foo://bar", "stages=[collect]"], ["tracking.uri=foo://bar is not an MLflow tracking store"]),
+    # Absurd sizes are refused before anything is allocated (the first one used to build its
+    # chunk plan until the kernel killed it; `true` collected one setting).
+    (["collect.settings=1000000000000"], ["collect.settings=1000000000000 is above 100000", "collect.max_settings"]),
+    (["collect.settings=true"], ["collect.settings must be an integer", "True"]),
+    (["collect.workers=100000"], ["collect.workers=100000 is above", "CPU cores"]),
+    (["collect.chunk_size=10000000"], ["collect.chunk_size=10000000 is above"]),
+    (["seed=true"], ["seed must be a non-negative integer"]),
+    (["learn.relieff.n_features=-1"], ["learn.relieff"]),
+    (["goal=../../../../tmp/x"], ["is a path", "config name", "advance"]),
+    (["goal.effect=[{feature:'scan.mean[-3:,0:1]',target:1.0}]"], ["range '-3:' is not within 0:30"]),
+    (["goal.effect=[{feature:'scan.mean[0:99,0:1]',target:1.0}]"], ["range '0:99' is not within 0:30"]),
 ]
 
 
@@ -59,6 +98,7 @@ def test_config_mistakes_are_one_line_errors_and_write_nothing(tmp_path, args, n
     _one_line_error(out, *needles)
     assert not (tmp_path / "cache").exists()
     assert not list(tmp_path.glob("runs/*.db"))  # no MLflow run was started
+    assert out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
 
 
 @pytest.fixture(scope="module")
@@ -144,3 +184,188 @@ def test_a_truncated_or_altered_dataset_is_reported_by_name(learned, tmp_path):
     effects.write_bytes(bytes(data))
     out = _affexp(["debug=kinematic", "stages=[collect,learn]", f"inputs.dataset={copy}"], tmp_path)
     _one_line_error(out, "effects")
+
+
+# ------------------------------------------------------------ scenario files
+ALIAS_BOMB = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+    f"{b}: &{b} [{', '.join([f'*{a}'] * 9)}]\n" for a, b in zip("abcdefgh", "bcdefghi")) + "scenarios: *i\n"
+META_BOMB = ALIAS_BOMB.replace("scenarios: *i\n", "scenarios: [{name: m, goal: advance, scene: {objects: []}, "
+                                                  "meta: {laughs: *i}}]\n")
+
+
+def _scenario(objects: str = "", **fields: str) -> str:
+    extra = "".join(f"    {k}: {v}\n" for k, v in fields.items())
+    return f"scenarios:\n  - name: s0\n    goal: advance\n{extra}    scene: {{objects: [{objects}]}}\n"
+
+
+BAD_SCENARIO_FILES = [
+    ("alias-bomb", ALIAS_BOMB, ["line 2", "alias *a", "not allowed"]),
+    ("alias-in-meta", META_BOMB, ["alias *a", "not allowed"]),
+    ("binary", b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe", ["not UTF-8 text"]),
+    ("size-text", _scenario("{shape: box, size: abc, position: [0.8, 0.0]}"),
+     ["scenario 0 ('s0')", "scene.objects[0].size must be a list of numbers", "'abc'"]),
+    ("size-scalar", _scenario("{shape: sphere, size: 0.2, position: [0.8, 0.0]}"),
+     ["scene.objects[0].size must be a list of numbers", "0.2"]),
+    ("position-scalar", _scenario("{shape: sphere, size: [0.2], position: 0.8}"),
+     ["scene.objects[0].position must be a list of numbers"]),
+    ("position-text", _scenario("{shape: sphere, size: [0.2], position: [a, 0.0]}"),
+     ["scene.objects[0].position[0] must be a number", "'a'"]),
+    ("no-shape", _scenario("{size: [0.2], position: [0.8, 0.0]}"), ["scene.objects[0] is missing shape"]),
+    ("z-nan", _scenario("{shape: box, size: [0.2, 0.2, 0.2], position: [0.8, 0.0], z: .nan}"),
+     ["scene.objects[0].z must be a finite number", "nan"]),
+    ("mass-bool", _scenario("{shape: box, size: [0.2, 0.2, 0.2], position: [0.8, 0.0], mass: true}"),
+     ["scene.objects[0].mass must be a number", "True"]),
+    ("goal-path", _scenario().replace("goal: advance", "goal: ../../../../tmp/x"),
+     ["scenario 0 ('s0'): goal must be a goal config name", "not a path"]),
+    ("name-list", _scenario().replace("name: s0", "name: [1, 2]"), ["scenario 0: name must be a non-empty string"]),
+    ("objects-mapping", "scenarios:\n  - {name: s0, scene: {objects: {shape: box}}}\n",
+     ["scenario 0 ('s0'): scene.objects must be a list of objects"]),
+    ("deep", "scenarios: " + "[" * 20000 + "]" * 20000 + "\n", ["scenario file"]),
+    ("too-large", "# " + "x" * (8 * 2**20) + "\n", ["larger than 8 MiB"]),
+]
+
+
+@pytest.mark.parametrize("content,needles", [c[1:] for c in BAD_SCENARIO_FILES], ids=[c[0] for c in BAD_SCENARIO_FILES])
+def test_bad_scenario_files_are_one_line_errors_naming_file_scenario_and_field(learned, tmp_path, content, needles):
+    """Not a traceback, not gigabytes: an alias bomb of 500 bytes used to expand for 46 s to 3.3 GB."""
+    _, _, model = learned
+    scen = tmp_path / "scen.yaml"
+    scen.write_bytes(content if isinstance(content, bytes) else content.encode())
+    out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", f"execute.scenarios={scen}"],
+                  tmp_path, timeout=120)
+    line = _one_line_error(out, *needles)
+    assert str(scen) in line
+    assert out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
+    assert not list(tmp_path.glob("runs/20*/*/results.jsonl"))
+
+
+def test_a_goal_file_that_is_a_path_is_not_read(learned, tmp_path):
+    """`goal: ../../x` in a scenario file used to read x.yaml from outside conf/goal."""
+    _, _, model = learned
+    outside = tmp_path / "x.yaml"
+    outside.write_text("name: x\neffect: [{feature: encoder.translation, target: 1.0}]\n")
+    scen = tmp_path / "scen.yaml"
+    rel = os.path.relpath(outside.with_suffix(""), Path(__import__("affexp.conf").conf.__file__).parent / "goal")
+    scen.write_text(_scenario().replace("goal: advance", f"goal: {rel}"))
+    out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", f"execute.scenarios={scen}"], tmp_path)
+    _one_line_error(out, "goal config name", "not a path")
+
+
+def test_a_tracking_uri_that_is_no_mlflow_server_is_one_line(tmp_path):
+    """An HTTP server that is not MLflow (here a plain file server on the loopback)."""
+    import functools
+    import http.server
+    import threading
+
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(tmp_path))
+    handler.log_message = lambda *a, **k: None  # type: ignore[attr-defined]
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        uri = f"http://127.0.0.1:{server.server_address[1]}"
+        out = _affexp(["debug=kinematic", "stages=[collect]", f"tracking.uri={uri}"], tmp_path, timeout=120)
+    finally:
+        server.shutdown()
+        server.server_close()
+    _one_line_error(out, f"tracking.uri={uri} is not an MLflow tracking store")
+    assert not (tmp_path / "cache").exists()
+
+
+# --------------------------------------------------------- output folders
+def test_jobs_started_together_get_their_own_folders_and_results(learned, tmp_path):
+    """Jobs that start in the same second (forced here: the same folder name for all) each
+    write their own results.jsonl and recording.rrd, whole."""
+    _, _, model = learned
+    env = {**os.environ, "AFFEXP_CACHE": str(tmp_path / "cache")}
+    env.pop("MLFLOW_TRACKING_URI", None)
+    args = ["debug=kinematic", "stages=[plan]", f"inputs.model={model}", "hydra.run.dir=${affexp.unique_dir:runs/same}"]
+    jobs = [subprocess.Popen([str(AFFEXP), *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True) for _ in range(3)]
+    outs = [j.communicate(timeout=600) for j in jobs]
+    assert all(j.returncode == 0 for j in jobs), [o[1][-2000:] for o in outs]
+    results = [next(ln.split(": ", 1)[1] for ln in o[0].splitlines() if ln.startswith("results: ")) for o in outs]
+    assert len(set(results)) == 3 and sorted(Path(r).parent.name for r in results) == ["same", "same-1", "same-2"]
+    n = len(Path(results[0]).read_text().splitlines())
+    assert n > 1 and all(len(Path(r).read_text().splitlines()) == n for r in results)
+    rerun = Path(sys.executable).with_name("rerun")
+    for r in results:
+        check = subprocess.run([str(rerun), "rrd", "verify", str(Path(r).parent / "recording.rrd")],
+                               capture_output=True, text=True, timeout=300)
+        assert check.returncode == 0, check.stderr[-2000:]
+
+
+def test_default_output_folders_and_sweep_folders_are_claimed_not_shared(tmp_path):
+    """The defaults go through the same resolver: two sweeps started together get two folders."""
+    env = {**os.environ, "AFFEXP_CACHE": str(tmp_path / "cache")}
+    env.pop("MLFLOW_TRACKING_URI", None)
+    import yaml
+
+    hydra_cfg = yaml.safe_load((Path(__file__).parents[2] / "conf" / "config.yaml").read_text())["hydra"]
+    assert hydra_cfg["run"]["dir"] == "${affexp.unique_dir:runs/${now:%Y-%m-%d}/${now:%H-%M-%S}}"
+    assert hydra_cfg["sweep"]["dir"] == "${affexp.unique_dir:runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}}"
+    args = ["-m", "debug=kinematic", "stages=[collect]", "recording.enabled=false", "collect.settings=2,3",
+            "hydra.sweep.dir=${affexp.unique_dir:runs/multirun/same}"]
+    jobs = [subprocess.Popen([str(AFFEXP), *args], cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [j.communicate(timeout=600) for j in jobs]
+    assert all(j.returncode == 0 for j in jobs), [o[1][-2000:] for o in outs]
+    sweeps = sorted(p.name for p in (tmp_path / "runs" / "multirun").iterdir())
+    assert sweeps == ["same", "same-1"]
+    for name in sweeps:
+        assert sorted(p.name for p in (tmp_path / "runs" / "multirun" / name).iterdir() if p.is_dir()) == ["0", "1"]
+
+
+# ------------------------------------------------------- stale, foreign, damaged
+def test_a_dataset_collected_with_other_features_is_refused_naming_the_keys(learned, tmp_path):
+    _, dataset, _ = learned
+    out = _affexp(["debug=kinematic", "stages=[collect,learn]", f"inputs.dataset={dataset}", "features.smooth=1"],
+                  tmp_path)
+    _one_line_error(out, f"inputs.dataset={dataset} was collected with features.smooth=5 (this job: 1)")
+    out = _affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={dataset}", "simulator.scanner.rows=60"],
+                  tmp_path)
+    _one_line_error(out, "simulator.scanner.rows=90 (this job: 60)")
+    out = _affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={dataset}", "collect/sampler=single_object"],
+                  tmp_path)
+    _one_line_error(out, "sampler.name=coverage (this job: single_object)", "more")
+
+
+def _shard(root: Path, name: str) -> Path:
+    return next(p for p in sorted((root / "store.zarr" / name / "c").rglob("*")) if p.is_file())
+
+
+def test_a_damaged_cached_dataset_and_model_are_recomputed_not_reported_forever(tmp_path):
+    args = ["debug=kinematic", "stages=[collect,learn]", "recording.enabled=false"]
+    first = _affexp(args, tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    dataset = next((tmp_path / "cache" / "collect").glob("*/manifest.json")).parent
+    model = next((tmp_path / "cache" / "learn").glob("*/model.affexp"))
+    hashes = [ln.split()[1] for ln in first.stdout.splitlines() if ln.startswith(("dataset ", "model "))]
+
+    shard = _shard(dataset, "entities")  # altered in place: same size, only the CRC-32 can tell
+    data = bytearray(shard.read_bytes())
+    data[len(data) // 2] ^= 0x55
+    shard.write_bytes(bytes(data))
+    model.write_bytes(model.read_bytes()[:-200])  # a truncated model inside a complete learn folder
+    again = _affexp(args, tmp_path)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "the cached dataset is damaged" in again.stderr and "entities/c/" in again.stderr
+    assert "the cached model is damaged" in again.stderr
+    assert [ln.split()[1] for ln in again.stdout.splitlines() if ln.startswith(("dataset ", "model "))] == hashes
+    third = _affexp(args, tmp_path)  # and now it is simply loaded
+    assert third.returncode == 0 and "is damaged" not in third.stderr, third.stderr[-3000:]
+
+
+def test_a_config_error_inside_a_stage_leaves_no_run_and_no_cache_folder(tmp_path):
+    """The feature grid must divide the scan: only the extractor can tell, inside collect."""
+    out = _affexp(["debug=kinematic", "stages=[collect,learn]", "features.grid=[7,7]"], tmp_path)
+    _one_line_error(out, "features.grid=[7, 7]")
+    assert not list((tmp_path / "cache").glob("*/*"))
+    from mlflow.entities import ViewType
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("affexp")
+    assert client.search_runs([exp.experiment_id]) == []  # none is marked as a real attempt
+    (trashed,) = client.search_runs([exp.experiment_id], run_view_type=ViewType.DELETED_ONLY)
+    assert "features.grid" in trashed.data.tags["affexp.config_error"]
