@@ -47,8 +47,33 @@ def _joblib(fn: Callable[[J], R], jobs: Sequence[J], workers: int) -> Iterator[R
         return
     from joblib import Parallel, delayed
 
+    _quiet_resource_tracker()
     parallel = Parallel(n_jobs=min(workers, len(jobs)), backend="loky", return_as="generator_unordered")
-    yield from parallel(delayed(_in_worker)(fn, job, os.getpid()) for job in jobs)
+    try:
+        yield from parallel(delayed(_in_worker)(fn, job, os.getpid()) for job in jobs)
+    except BaseException:  # Ctrl-C, SIGTERM, a failed job: stop the workers now, and cleanly
+        from joblib.externals.loky import get_reusable_executor
+
+        get_reusable_executor().shutdown(wait=True, kill_workers=True)
+        raise
+
+
+def _quiet_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker (loky's workers share it) with its one
+    warning silenced: a worker stopped with its job (Ctrl-C, SIGTERM) leaves the semaphore
+    of numcodecs' blosc lock to it, and it frees that and says so on stderr after the job's
+    last line. Nothing changes if the tracker already runs."""
+    from multiprocessing import resource_tracker
+
+    before = os.environ.get("PYTHONWARNINGS")
+    os.environ["PYTHONWARNINGS"] = ",".join(filter(None, [before, "ignore:resource_tracker:UserWarning"]))
+    try:
+        resource_tracker.ensure_running()
+    finally:
+        if before is None:
+            del os.environ["PYTHONWARNINGS"]
+        else:
+            os.environ["PYTHONWARNINGS"] = before
 
 
 def _in_worker(fn: Callable[[J], R], job: J, driver: int) -> R:

@@ -251,3 +251,105 @@ def test_dart_datasets_do_not_depend_on_chunking_or_workers(tmp_path: Path) -> N
                       tracker=Tracker.disabled(), recorder=Recorder.disabled(), progress=False).hash
               for cs, w in [(1, 1), (2, 2), (4, 1)]}
     assert len(hashes) == 1
+
+
+# ------------------------------------------------- the real CLI, interrupted
+AFFEXP = Path(sys.executable).with_name("affexp")
+CLI_COLLECT = ["debug=kinematic", "stages=[collect]", "recording.enabled=false", "collect.settings=24",
+               "collect.chunk_size=1", "collect.workers=2"]
+
+
+def _cli(args: list[str], cwd: Path, **kwargs: Any) -> subprocess.Popen:
+    env = {**os.environ, "AFFEXP_CACHE": str(cwd / "cache")}
+    env.pop("MLFLOW_TRACKING_URI", None)
+    return subprocess.Popen([str(AFFEXP), *args], cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True, **kwargs)
+
+
+def _blocks(cwd: Path) -> int:
+    return len(list((cwd / "cache" / "collect").glob("*/blocks/*.json")))
+
+
+def _group_alive(pgid: int) -> list[int]:
+    """Processes still in process group ``pgid`` (the job and the workers it started)."""
+    import psutil
+
+    alive = []
+    for p in psutil.process_iter(["pid", "status"]):
+        try:
+            if os.getpgid(p.pid) == pgid and p.info["status"] != psutil.STATUS_ZOMBIE:
+                alive.append(p.pid)
+        except (ProcessLookupError, psutil.Error):
+            pass
+    return alive
+
+
+def _runs(cwd: Path) -> list[Any]:
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{cwd / 'runs' / 'mlflow.db'}")
+    exp = client.get_experiment_by_name("affexp")
+    return client.search_runs([exp.experiment_id], order_by=["attributes.start_time ASC"])
+
+
+@pytest.fixture(scope="module")
+def cli_reference(tmp_path_factory: pytest.TempPathFactory) -> str:
+    """The dataset hash of CLI_COLLECT, uninterrupted."""
+    cwd = tmp_path_factory.mktemp("cli-ref")
+    out, err = _cli(CLI_COLLECT, cwd).communicate(timeout=600)
+    assert "dataset " in out, err[-3000:]
+    return next(ln.split()[1] for ln in out.splitlines() if ln.startswith("dataset "))
+
+
+def _start_and_wait_for_blocks(cwd: Path, n: int = 2) -> subprocess.Popen:
+    job = _cli(CLI_COLLECT, cwd)
+    while job.poll() is None and _blocks(cwd) < n:
+        time.sleep(0.01)
+    assert job.poll() is None, f"the job ended (status {job.returncode}) before it could be interrupted"
+    return job
+
+
+def test_kill_9_of_the_driver_takes_its_workers_and_the_next_job_ends_its_run(cli_reference: str,
+                                                                              tmp_path: Path) -> None:
+    """loky's workers used to live on for minutes after `kill -9` of the driver, writing blocks."""
+    job = _start_and_wait_for_blocks(tmp_path)
+    job.kill()
+    job.wait()
+    deadline = time.monotonic() + 10
+    while _group_alive(job.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _group_alive(job.pid), "workers outlived their driver"
+    written = _blocks(tmp_path)
+    time.sleep(1.0)
+    assert _blocks(tmp_path) == written < 24
+    (orphan,) = _runs(tmp_path)
+    assert orphan.info.status == "RUNNING"  # nothing in a killed process can end its run...
+    out, err = _cli(CLI_COLLECT, tmp_path).communicate(timeout=600)
+    assert next(ln.split()[1] for ln in out.splitlines() if ln.startswith("dataset ")) == cli_reference, err[-3000:]
+    old, new = _runs(tmp_path)
+    assert old.info.status == "KILLED" and "had died" in old.data.tags["affexp.ended_by"]  # ...the next job does
+    assert new.info.status == "FINISHED"
+
+
+@pytest.mark.parametrize("sig,code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)], ids=["sigterm", "ctrl-c"])
+def test_sigterm_and_ctrl_c_end_the_run_killed_in_one_line(cli_reference: str, tmp_path: Path, sig: int,
+                                                           code: int) -> None:
+    job = _start_and_wait_for_blocks(tmp_path)
+    if sig == signal.SIGINT:
+        os.killpg(job.pid, sig)  # what a terminal's Ctrl-C does: the whole foreground group
+    else:
+        job.send_signal(sig)
+    out, err = job.communicate(timeout=120)
+    assert job.returncode == code, err[-3000:]
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err[-3000:]
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert lines[-1].startswith(f"affexp: error: stopped by {signal.Signals(sig).name}"), err[-3000:]
+    assert all(ln.startswith("collect:") for ln in lines[:-1]), err[-3000:]
+    (run,) = _runs(tmp_path)
+    assert run.info.status == "KILLED"
+    deadline = time.monotonic() + 10
+    while _group_alive(job.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _group_alive(job.pid)
+    out, err = _cli(CLI_COLLECT, tmp_path).communicate(timeout=600)
+    assert f"dataset  {cli_reference}" in out, err[-3000:]
