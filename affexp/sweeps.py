@@ -56,7 +56,8 @@ class MlflowSweepCallback(Callback):
         if not _jobs_compose(config):
             return  # the sweeper reports the bad value itself, before any job runs
         overrides = [str(o) for o in config.hydra.overrides.task]
-        sweeper_params = OmegaConf.to_container(config.hydra.sweeper.get("params") or {}, resolve=False)
+        node = config.hydra.sweeper.get("params")
+        sweeper_params = OmegaConf.to_container(node, resolve=False) if node is not None else {}
         try:
             self.parent = start_parent(config.tracking, overrides, {str(k): str(v) for k, v in sweeper_params.items()},
                                        sweep_dir=str(config.hydra.sweep.dir))

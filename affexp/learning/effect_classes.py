@@ -77,7 +77,9 @@ def effect_classes(values: np.ndarray, scaled: np.ndarray, features: np.ndarray,
         else np.zeros(n, dtype=bool)
     labels = np.zeros(n, dtype=np.int64)
     rest = np.flatnonzero(~null)
-    if rest.size:
+    if rest.size == 1:          # nothing to cluster (and many clusterers refuse a single sample)
+        labels[rest] = 1 if null.any() else 0
+    elif rest.size:
         raw = np.asarray(cluster(scaled[rest])).ravel()
         _, dense = np.unique(raw, return_inverse=True)
         labels[rest] = dense.ravel() + (1 if null.any() else 0)

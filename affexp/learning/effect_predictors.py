@@ -11,15 +11,16 @@ A predictor is a scikit-learn style estimator (parameters stored by ``__init__``
 state ending in ``_``, ``fit`` returning ``self``) selected by name (``effect_predictor=...``):
 
 * ``prototype`` - the thesis: the class prototype, whatever the entity.
-* ``neighbors`` - the effects of the ``n_neighbors`` training instances of the predicted
-  class whose entities are nearest to the given one (standardised relevant entity
-  features), averaged: a real effect of a situation like this one, at full intensity.
+* ``neighbors`` - the effect of the training instances most similar to the given entity
+  (:class:`NeighborEffects`): a real effect of a situation like this one, at full intensity.
 
-``fit(X, effects, labels, prototypes)``: ``X`` the training entities on the action's
-relevant entity features, ``effects`` their effects on its relevant effect features,
-``labels`` their effect ids, ``prototypes`` the ``K x d`` class prototypes. ``predict(X,
-ids)`` returns ``B x d`` effects. ``bounds_`` is ``(low, high)``, the elementwise extremes
-of every effect ``predict`` can return (informed planners prune with them).
+``input_features(relevant_entity, relevant_effect, layout)``: the sorted feature indices the
+predictor reads (a function of its parameters). ``fit(X, effects, labels, prototypes, *,
+relevant_entity, relevant_effect, layout)``: ``X`` holds the training entities on those
+features, ``effects`` their effects on the ``relevant_effect`` features, ``labels`` their
+effect ids, ``prototypes`` the ``K x d`` class prototypes; ``inputs_`` is then the features
+read. ``predict(X, ids)`` takes entities on ``inputs_`` and returns ``B x d`` effects. ``bounds_`` is ``(low, high)``, the
+elementwise extremes of every effect ``predict`` can return (informed planners prune with them).
 """
 
 from __future__ import annotations
@@ -35,16 +36,29 @@ from affexp.errors import ConfigError
 
 #: Entities compared at once in the neighbour search (B x n distances per block).
 _BLOCK = 1024
+#: Feature kinds that say *where* things are (``space: effect``): the grid's distances.
+DISTANCE_KINDS: tuple[str, ...] = ("scan.min", "scan.max", "scan.mean")
+SPACES: tuple[str, ...] = ("entity", "effect")
+MODES: tuple[str, ...] = ("delta", "target")
+
+
+def _bounds(effects: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    if len(effects):
+        return np.asarray(effects.min(axis=0), dtype=np.float64), np.asarray(effects.max(axis=0), dtype=np.float64)
+    return np.zeros(effects.shape[1]), np.zeros(effects.shape[1])
 
 
 class PrototypeEffects(BaseEstimator):
-    """``effect_predictor=prototype``: the predicted class' prototype (thesis 7.2)."""
+    """``effect_predictor=prototype``: the predicted class' prototype (thesis 7.2); reads no feature."""
 
-    def fit(self, X: np.ndarray, effects: np.ndarray, labels: np.ndarray,
-            prototypes: np.ndarray) -> "PrototypeEffects":
+    def input_features(self, relevant_entity: np.ndarray, relevant_effect: np.ndarray, layout: Any) -> np.ndarray:
+        return np.zeros(0, dtype=np.int64)
+
+    def fit(self, X: np.ndarray, effects: np.ndarray, labels: np.ndarray, prototypes: np.ndarray,
+            **context: Any) -> "PrototypeEffects":
         self.prototypes_ = np.asarray(prototypes, dtype=np.float64)
-        self.bounds_ = (self.prototypes_.min(axis=0), self.prototypes_.max(axis=0)) if len(self.prototypes_) \
-            else (np.zeros(self.prototypes_.shape[1]), np.zeros(self.prototypes_.shape[1]))
+        self.inputs_ = np.zeros(0, dtype=np.int64)
+        self.bounds_ = _bounds(self.prototypes_)
         return self
 
     def predict(self, X: np.ndarray, ids: np.ndarray) -> np.ndarray:
@@ -53,21 +67,33 @@ class PrototypeEffects(BaseEstimator):
 
 
 class NeighborEffects(BaseEstimator):
-    """``effect_predictor=neighbors``: the mean effect of the nearest training instances.
+    """``effect_predictor=neighbors``: the effect of the nearest training instances.
 
-    ``n_neighbors``: how many instances' effects are averaged (1: the single most similar
-    situation, at full intensity). ``within_class``: search only the instances of the
-    predicted effect class (the classifier decides *what kind* of effect, the neighbours
-    *how much* and *where*); False searches all of the action's instances.
-    ``weights``: ``uniform`` or ``distance`` (inverse-distance weighted mean).
-    Distances are Euclidean over the relevant entity features standardised by their
-    training mean and standard deviation (features constant in training are ignored).
+    ``n_neighbors``: how many instances are averaged (1: the single most similar situation,
+    at full intensity). ``within_class``: search only the instances of the predicted effect
+    class (the classifier decides *what kind* of effect, the neighbours *how much* and
+    *where*); False searches all of the action's instances. ``weights``: ``uniform`` or
+    ``distance`` (inverse-distance weighted mean).
+
+    ``space``: what "similar" means. ``entity``: Euclidean over the classifier's inputs (the
+    ReliefF-selected relevant entity features), standardised; ``effect``: over the entity's
+    distance features (``scan.min/max/mean``) and sensor readings *in the region the action
+    changes* (its relevant effect features), standardised - where things are, there, is what
+    decides what the action does to them. Features constant in training are ignored.
+
+    ``mode``: ``delta`` adds the neighbours' effects to the entity (``next = e + effect``,
+    the thesis' form); ``target`` predicts the neighbours' *resulting* values in the region
+    the action changes (``effect = neighbour before + neighbour effect - e`` there), so the
+    predicted entity is one the robot has really seen, however the search got here.
     """
 
-    def __init__(self, n_neighbors: int = 1, within_class: bool = True, weights: str = "uniform"):
+    def __init__(self, n_neighbors: int = 1, within_class: bool = True, weights: str = "uniform",
+                 space: str = "entity", mode: str = "delta"):
         self.n_neighbors = n_neighbors
         self.within_class = within_class
         self.weights = weights
+        self.space = space
+        self.mode = mode
 
     def _check(self) -> None:
         if isinstance(self.n_neighbors, bool) or not isinstance(self.n_neighbors, int) or self.n_neighbors < 1:
@@ -76,38 +102,92 @@ class NeighborEffects(BaseEstimator):
             raise ConfigError(f"effect_predictor neighbors: weights must be uniform or distance, got {self.weights!r}")
         if not isinstance(self.within_class, bool):
             raise ConfigError(f"effect_predictor neighbors: within_class must be true or false, got {self.within_class!r}")
+        if self.space not in SPACES:
+            raise ConfigError(f"effect_predictor neighbors: space must be one of {', '.join(SPACES)}, got {self.space!r}")
+        if self.mode not in MODES:
+            raise ConfigError(f"effect_predictor neighbors: mode must be one of {', '.join(MODES)}, got {self.mode!r}")
 
-    def fit(self, X: np.ndarray, effects: np.ndarray, labels: np.ndarray,
-            prototypes: np.ndarray | None = None) -> "NeighborEffects":
+    def input_features(self, relevant_entity: np.ndarray, relevant_effect: np.ndarray, layout: Any) -> np.ndarray:
+        """The sorted feature indices this predictor reads, given the action's relevant
+        entity and effect features (a function of the parameters alone)."""
+        space, current = self._columns(np.asarray(relevant_entity, dtype=np.int64),
+                                       np.asarray(relevant_effect, dtype=np.int64), layout)
+        return np.union1d(space, current).astype(np.int64)
+
+    def _columns(self, relevant_entity: np.ndarray, relevant_effect: np.ndarray,
+                 layout: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``(space, current)``: the feature indices the distance is measured on, and those
+        whose current values ``target`` mode needs (the relevant effect features, or none)."""
         self._check()
-        X = np.asarray(X, dtype=np.float64)
+        if self.space == "entity":
+            space = relevant_entity
+        else:
+            if layout is None:
+                raise ConfigError("effect_predictor neighbors: space=effect needs the feature layout")
+            keep = ~layout.group_mask("scanner")[relevant_effect]
+            for kind in DISTANCE_KINDS:
+                if kind in {b.kind for b in layout.blocks}:
+                    sl = layout.slice(kind)
+                    keep |= (relevant_effect >= sl.start) & (relevant_effect < sl.stop)
+            space = relevant_effect[keep]
+        current = relevant_effect if self.mode == "target" else np.zeros(0, dtype=np.int64)
+        return np.asarray(space, dtype=np.int64), np.asarray(current, dtype=np.int64)
+
+    def fit(self, X: np.ndarray, effects: np.ndarray, labels: np.ndarray, prototypes: np.ndarray | None = None, *,
+            relevant_entity: np.ndarray | None = None, relevant_effect: np.ndarray | None = None,
+            layout: Any = None) -> "NeighborEffects":
+        """``X`` holds the training entities on :meth:`input_features` (in that order);
+        without the feature indices (a plain call) X's columns are the space itself."""
+        self._check()
+        X = np.asarray(X)
         effects = np.asarray(effects, dtype=np.float32)
-        self.mean_ = X.mean(axis=0) if len(X) else np.zeros(X.shape[1])
-        std = X.std(axis=0) if len(X) else np.ones(X.shape[1])
+        if relevant_entity is None:
+            if self.mode == "target" or self.space == "effect":
+                raise ConfigError("effect_predictor neighbors: space=effect and mode=target need the feature indices")
+            relevant_entity, relevant_effect = np.arange(X.shape[1]), np.zeros(0, dtype=np.int64)
+        space, current = self._columns(np.asarray(relevant_entity, dtype=np.int64),
+                                       np.asarray(relevant_effect, dtype=np.int64), layout)
+        self.inputs_ = np.union1d(space, current).astype(np.int64)
+        if X.shape[1] != self.inputs_.size:
+            raise ConfigError(f"effect_predictor neighbors: fit got {X.shape[1]} entity columns, it reads "
+                              f"{self.inputs_.size} (input_features)")
+        self.space_pos_ = np.searchsorted(self.inputs_, space)
+        self.current_pos_ = np.searchsorted(self.inputs_, current)
+        Z = X[:, self.space_pos_]
+        self.mean_ = Z.mean(axis=0, dtype=np.float64) if len(Z) else np.zeros(Z.shape[1])
+        std = Z.std(axis=0, dtype=np.float64) if len(Z) else np.ones(Z.shape[1])
         self.scale_ = np.where(std > 1e-12, 1.0 / np.where(std > 1e-12, std, 1.0), 0.0)
-        self.train_ = ((X - self.mean_) * self.scale_).astype(np.float32)
-        self.train_sq_ = (self.train_.astype(np.float64) ** 2).sum(axis=1)
-        # 85-94 % of the relevant effect values are exactly zero at thesis size (cells where
-        # nothing moved): kept sparse, the neighbours' effects take a third of the memory.
-        self.effects_ = sparse.csr_matrix(effects)
+        self.train_ = np.empty(Z.shape, dtype=np.float32)
+        for lo in range(0, len(Z), _BLOCK):   # standardised block by block: no n x d float64 copy
+            self.train_[lo:lo + _BLOCK] = (Z[lo:lo + _BLOCK] - self.mean_) * self.scale_
+        self.train_sq_ = np.einsum("ij,ij->i", self.train_, self.train_, dtype=np.float64)
+        # What a neighbour's instance makes of the region the action changes: its effect
+        # (delta), or its resulting values there (target). 85-94 % of the relevant effect
+        # values are exactly zero at thesis size (cells where nothing moved); kept sparse.
+        result = effects if self.mode == "delta" else (X[:, self.current_pos_] + effects).astype(np.float32)
+        del Z
+        self.results_ = sparse.csr_matrix(result)
         self.labels_ = np.asarray(labels, dtype=np.int64)
-        d = effects.shape[1]
-        self.bounds_ = (effects.min(axis=0).astype(np.float64), effects.max(axis=0).astype(np.float64)) \
-            if len(effects) else (np.zeros(d), np.zeros(d))
+        if self.mode == "delta":
+            self.bounds_ = _bounds(effects)
+        else:   # any resulting value minus any value the region can hold
+            lo, hi = _bounds(result)
+            self.bounds_ = (lo - hi, hi - lo)
         return self
 
     def neighbors(self, X: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(indices, distances)`` (``B x k``) of each entity's nearest training instances;
-        index -1 (distance inf) pads when the class has fewer than ``k`` members."""
+        """``(indices, distances)`` (``B x k``) of each entity's nearest training instances
+        (``X`` on :attr:`inputs_`); index -1 (distance inf) pads when the class has fewer than ``k``."""
         check_is_fitted(self, "train_")
-        X = np.asarray(X, dtype=np.float64)
+        X = np.asarray(X, dtype=np.float64)[:, self.space_pos_]
         ids = np.asarray(ids, dtype=np.int64)
         k = min(int(self.n_neighbors), max(len(self.labels_), 1))
         out_i = np.full((len(X), k), -1, dtype=np.int64)
         out_d = np.full((len(X), k), np.inf)
+        train = self.train_.astype(np.float64)
         for lo in range(0, len(X), _BLOCK):
             z = (X[lo:lo + _BLOCK] - self.mean_) * self.scale_
-            d2 = (z * z).sum(axis=1)[:, None] - 2.0 * (z @ self.train_.T.astype(np.float64)) + self.train_sq_[None, :]
+            d2 = (z * z).sum(axis=1)[:, None] - 2.0 * (z @ train.T) + self.train_sq_[None, :]
             np.maximum(d2, 0.0, out=d2)
             if self.within_class:
                 d2[self.labels_[None, :] != ids[lo:lo + _BLOCK, None]] = np.inf
@@ -129,8 +209,10 @@ class NeighborEffects(BaseEstimator):
             w = valid.astype(np.float64)
         w /= np.maximum(w.sum(axis=1, keepdims=True), 1e-300)
         rows = np.where(valid, idx, 0)
-        out = np.zeros((len(rows), self.effects_.shape[1]))
+        out = np.zeros((len(rows), self.results_.shape[1]))
         for j in range(rows.shape[1]):       # k sparse row gathers, each B x d
-            part = self.effects_[rows[:, j]]
+            part = self.results_[rows[:, j]]
             out += w[:, j:j + 1] * (part.toarray() if sparse.issparse(part) else part)
+        if self.mode == "target":
+            out -= np.asarray(X, dtype=np.float64)[:, self.current_pos_]
         return out

@@ -132,14 +132,20 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
     model_clf = fit_or_constant(make, x, labels)
     lap("classifier")
     kept = means if settings.prototype == "mean" else medoids
-    predictor = build_effect_predictor(effect_predictor).fit(x, values, labels, kept)
+    predictor = build_effect_predictor(effect_predictor)
+    inputs = np.asarray(predictor.input_features(rel_entity, rel_effect, layout), dtype=np.int64) \
+        if hasattr(predictor, "input_features") else rel_entity
+    xin = x if np.array_equal(inputs, rel_entity) else read_block(entities, rows, inputs)
+    predictor.fit(xin, values, labels, kept, **({"relevant_entity": rel_entity, "relevant_effect": rel_effect,
+                                                 "layout": layout} if hasattr(predictor, "input_features") else {}))
+    del xin
     lap("effect_predictor")
 
     model = ActionModel(
         action=action, relevant_effect=rel_effect.astype(np.int64), relevant_entity=rel_entity, rows=np.asarray(rows),
         labels=labels, prototypes_mean=means, prototypes_medoid=medoids, medoid_rows=np.asarray(rows)[medoid_idx],
         prototype_kind=settings.prototype, classifier=model_clf, entity_weights=weights.astype(np.float32),
-        effect_predictor=predictor,
+        effect_predictor=predictor, effect_inputs=np.asarray(getattr(predictor, "inputs_", rel_entity), dtype=np.int64),
     )
     report = {
         "instances": int(n),

@@ -45,7 +45,8 @@ class ActionModel:
     of the two :attr:`prototypes` returns; ``entity_weights`` are the ReliefF weights of
     all entity features (zeros when there was a single class); ``effect_predictor`` turns
     entities and their predicted ids into effects (:mod:`affexp.learning.effect_predictors`;
-    None: the prototypes, as in the thesis).
+    None: the prototypes, as in the thesis) and reads the entity features ``effect_inputs``
+    (None: the relevant entity features, the classifier's inputs).
     """
 
     action: str
@@ -60,6 +61,7 @@ class ActionModel:
     classifier: Any
     entity_weights: np.ndarray
     effect_predictor: Any = None
+    effect_inputs: np.ndarray | None = None
 
     @property
     def n_classes(self) -> int:
@@ -77,20 +79,31 @@ class ActionModel:
     def prototypes(self) -> np.ndarray:
         return self.prototypes_medoid if self.prototype_kind == "medoid" else self.prototypes_mean
 
-    @property
+    @cached_property
     def reads(self) -> np.ndarray:
-        """Sorted feature indices a prediction depends on (the relevant entity features)."""
-        return self.relevant_entity
+        """Sorted feature indices a prediction depends on: the classifier's inputs (the
+        relevant entity features) and the effect predictor's (:attr:`effect_inputs`)."""
+        if self.effect_inputs is None:
+            return self.relevant_entity
+        return np.union1d(self.relevant_entity, np.asarray(self.effect_inputs, dtype=np.int64)).astype(np.int64)
+
+    @cached_property
+    def _positions(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where the classifier's and the effect predictor's inputs sit within :attr:`reads`."""
+        inputs = self.relevant_entity if self.effect_inputs is None else np.asarray(self.effect_inputs, dtype=np.int64)
+        return np.searchsorted(self.reads, self.relevant_entity), np.searchsorted(self.reads, inputs)
 
     def predict_ids(self, entities: np.ndarray) -> np.ndarray:
-        """Effect ids of a ``B x F`` batch (only the relevant entity columns are read)."""
-        return self.classify(entities[:, self.relevant_entity])
+        """Effect ids of a ``B x F`` batch (only the columns :attr:`reads` are read)."""
+        return self.classify(entities[:, self.reads])
 
     def classify(self, x: np.ndarray) -> np.ndarray:
-        """Effect ids of a ``B x len(relevant_entity)`` batch of relevant entity features."""
+        """Effect ids of a ``B x len(reads)`` batch of entities restricted to :attr:`reads`."""
         if len(x) == 0:
             return np.zeros(0, dtype=np.int64)
         x = np.asarray(x, dtype=np.float64)
+        if self.effect_inputs is not None:
+            x = x[:, self._positions[0]]
         fast = fast_predict(self.classifier, x)
         return (fast if fast is not None else np.asarray(self.classifier.predict(x))).astype(np.int64)
 
@@ -98,16 +111,17 @@ class ActionModel:
         """The predicted effect on the relevant effect features, ``B x len(relevant_effect)``,
         or only on the positions ``columns`` of ``relevant_effect``.
 
-        ``ids`` are the predicted effect ids and ``x`` the relevant entity features
-        (:attr:`reads`) of the same ``B`` entities. Every prediction (full or compact,
-        atomic or macro) goes through here: the effect predictor's (entity-dependent) effect,
-        or the class prototype when there is none (a model of the thesis' kind).
+        ``ids`` are the predicted effect ids and ``x`` the same ``B`` entities restricted to
+        :attr:`reads`. Every prediction (full or compact, atomic or macro) goes through here:
+        the effect predictor's (entity-dependent) effect, or the class prototype when there is
+        none (a model of the thesis' kind).
         """
         ids = np.asarray(ids, dtype=np.int64)
         if self.effect_predictor is None or len(ids) == 0:
             table = self.prototypes if columns is None else self.prototypes[:, columns]
             return table[ids]
-        out = np.asarray(self.effect_predictor.predict(np.asarray(x, dtype=np.float64), ids), dtype=np.float64)
+        inputs = np.asarray(x, dtype=np.float64)[:, self._positions[1]]
+        out = np.asarray(self.effect_predictor.predict(inputs, ids), dtype=np.float64)
         return out if columns is None else out[:, columns]
 
     def effect_range(self) -> tuple[np.ndarray, np.ndarray]:
@@ -151,7 +165,7 @@ class AffordanceModel:
         zero outside the action's relevant effect features."""
         m = self[action]
         e = self._batch(entities)
-        x = e[:, m.relevant_entity]
+        x = e[:, m.reads]
         ids = m.classify(x)
         dtype = e.dtype if np.issubdtype(e.dtype, np.floating) else np.float64
         effects = np.zeros(e.shape, dtype=dtype)

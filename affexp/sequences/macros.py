@@ -240,7 +240,7 @@ class MacroPredictor:
         e = np.asarray(entities)
         if e.ndim == 1:
             e = e[None, :]
-        x = e[:, m.relevant_entity]
+        x = e[:, m.reads]
         ids = m.classify(x)
         dtype = e.dtype if np.issubdtype(e.dtype, np.floating) else np.float64
         effects = np.zeros(e.shape, dtype=dtype)

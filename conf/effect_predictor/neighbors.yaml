@@ -10,3 +10,10 @@ n_neighbors: 1
 within_class: true
 # uniform or distance (inverse-distance weighted mean of the neighbours' effects).
 weights: uniform
+# What "most similar" means: "entity" - the classifier's inputs (ReliefF's relevant entity
+# features); "effect" - the distances and sensor readings of the region the action changes
+# (its relevant effect features), i.e. where things are where the action acts.
+space: entity
+# "delta": next entity = entity + the neighbours' effect (the thesis' form); "target": the
+# region the action changes takes the neighbours' resulting values (an entity really seen).
+mode: delta

@@ -99,3 +99,26 @@ def test_effect_classes_put_nothing_changed_in_class_zero_before_clustering() ->
     thesis = effect_classes(v, v, feats, lay, cluster=cluster, change_threshold=0.02, null_effect=None,
                             min_class_size=0)
     assert seen[-1] == 6 and thesis.tolist() == [0, 0, 0, 1, 1, 0]
+
+
+def grid_layout() -> FeatureLayout:
+    return FeatureLayout([Block("scan.mean", "scanner", (1, 3), 8.0), Block("scan.phi_hist", "scanner", (1, 3, 2), 1.0),
+                          Block("crane.tension", "crane", (), 70.0)])
+
+
+def test_effect_space_reads_where_things_are_in_the_changed_region_and_target_mode_copies_the_result() -> None:
+    lay = grid_layout()          # features: 0-2 scan.mean, 3-8 phi_hist, 9 tension
+    rel_entity, rel_effect = np.array([3, 4]), np.array([1, 2, 5, 9])
+    p = NeighborEffects(space="effect", mode="target")
+    inputs = p.input_features(rel_entity, rel_effect, lay)
+    assert inputs.tolist() == [1, 2, 5, 9]      # distances and the crane of the changed region; target adds bin 5
+    X = np.array([[1.0, 5.0, 0.2, 0.0], [4.0, 5.0, 0.7, 60.0]])        # two training entities on `inputs`
+    effects = np.array([[-0.5, 0.0, 0.1, 0.0], [0.0, -1.0, 0.0, -60.0]])
+    p.fit(X, effects, np.array([0, 0]), None, relevant_entity=rel_entity, relevant_effect=rel_effect, layout=lay)
+    assert p.space_pos_.tolist() == [0, 1, 3]                       # the histogram bin is no distance
+    e = np.array([[3.5, 5.0, 0.0, 59.0]])                           # nearest (in space) to the second
+    np.testing.assert_allclose(p.predict(e, np.array([0])), [[4.0 - 3.5, 4.0 - 5.0, 0.7 - 0.0, 0.0 - 59.0]])
+    delta = NeighborEffects(space="effect").fit(X[:, [0, 1, 3]], effects, np.array([0, 0]), None,
+                                                relevant_entity=rel_entity, relevant_effect=rel_effect, layout=lay)
+    assert delta.inputs_.tolist() == [1, 2, 9]
+    np.testing.assert_allclose(delta.predict(e[:, [0, 1, 3]], np.array([0])), effects[1:])
