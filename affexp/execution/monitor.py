@@ -12,11 +12,15 @@ step. Any difference is a :class:`Detection`: the plan has left the predicted co
 Effect ids are a coarse test: an action has many classes that differ only in where an
 object shows (move-forward: ~14 "free move" classes at thesis size), so an id changes
 while the plan is fine, and stays the same while the goal slips away. ``mode="goal"``
-(not in the thesis) compares predictions *in the features the goal reads*: after each
-step it predicts the rest of the plan from what is perceived now - the model's effects of
-the remaining actions, added to the effect achieved so far - and detects a failure when
-the goal would no longer hold at the end; after the last step it tests the goal on what
-is perceived. The detection names the step after which the plan stopped reaching the goal.
+(not in the thesis) compares predicted and observed states *in the features the goal
+reads* (:meth:`~affexp.planning.goals.Goal.deviation`): after each step, if what is
+perceived differs from what the plan predicted for that point by more than a goal term's
+tolerance, it predicts the rest of the plan from what is perceived - the model's effects of
+the remaining actions added to the effect achieved so far - and detects a failure when the
+goal would then no longer hold at the end. A deviation the goal does not care about, or a
+model that merely changed its mind about an unchanged state, is no failure. After the last
+step it tests the goal on what is perceived. The detection names the step after which the
+plan stopped reaching the goal.
 """
 
 from __future__ import annotations
@@ -94,10 +98,17 @@ class Monitor:
         ids = self.model.predict_action(last.action, e)[0] if self.goal.effect_id is not None else None
         return bool(self.goal.satisfied(e, e - self.origin, last.action, ids)[0])
 
+    def _deviates(self, after_step: int, entity: np.ndarray) -> bool:
+        """Whether ``entity`` differs from the plan's prediction for that point, in the goal's terms."""
+        planned = np.asarray(self.plan.steps[after_step].predicted_entity, dtype=np.float64)[None, :]
+        seen = np.asarray(entity, dtype=np.float64)[None, :]
+        return bool(self.goal.deviation(seen, seen - self.origin, planned, planned - self.origin)[0] > 1.0)
+
     def check(self, after_step: int, entity: np.ndarray) -> list[Detection]:
         """Compare predictions on ``entity``, perceived after step ``after_step``, with the plan's."""
         if self.mode == "goal":
-            if self._goal_holds(after_step, entity):
+            last = after_step + 1 >= len(self.plan.steps)
+            if (not last and not self._deviates(after_step, entity)) or self._goal_holds(after_step, entity):
                 return []
             nxt = self.plan.steps[after_step + 1].action if after_step + 1 < len(self.plan.steps) else "(end)"
             return [Detection(self.plan_index, after_step, nxt, -1, -1)]

@@ -265,6 +265,18 @@ class Goal:
             ok &= ((v >= band.lo) & (v <= band.hi)).all(axis=1)
         return ok
 
+    def deviation(self, entities: np.ndarray, effects: np.ndarray, other_entities: np.ndarray,
+                  other_effects: np.ndarray) -> np.ndarray:
+        """``(B,)`` how far apart two states are *in what the goal measures*: the largest
+        difference of any term's value between ``(entities, effects)`` and ``(other_entities,
+        other_effects)``, in that term's scale (its tolerance, or 5 % of the maximum change
+        for bounds). Below 1 the goal cannot tell the two apart."""
+        mine, theirs = self._bands(entities, effects), self._bands(other_entities, other_effects)
+        out = np.zeros(np.atleast_2d(entities).shape[0])
+        for (band, v), (_, w) in zip(mine, theirs):
+            out = np.maximum(out, (np.abs(v - w) / band.scale).max(axis=1))
+        return out
+
     def distance(self, entities: np.ndarray, effects: np.ndarray, action: str | None = None,
                  effect_ids: np.ndarray | None = None) -> np.ndarray:
         """``(B,)`` how far from satisfied: the sum over terms of the violation in scales

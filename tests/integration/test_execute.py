@@ -143,6 +143,43 @@ def test_monitor_all_also_checks_the_final_state(scripted):
     assert {d.action for d in every.detections} == set(ACTIONS)  # the scripted ids ignore the action
 
 
+ADVANCE_1M2 = {"name": "advance", "effect": [{"feature": "encoder.translation", "target": 1.2, "tolerance": 0.08}]}
+
+
+def test_goal_monitor_flags_a_blocked_move_and_stays_quiet_on_a_free_run(scripted):
+    from affexp.planning.goals import Goal
+
+    sim, ext, model = scripted
+    goal = Goal.from_config(ADVANCE_1M2, model.layout)
+    gt, e0 = _start(sim, ext, Scene())
+    plan = forward_plan(model, e0, 3)
+    free = Executor(sim, ext, model, "goal").run(plan, e0, gt, goal=goal)
+    assert free.monitor == ["ok", "ok", "ok"] and not free.detections
+    box = SceneObject("box", (0.2, 0.2, 0.2), (0.90, 0.0), mass=6.0)
+    gt, _ = _start(sim, ext, Scene((box,)))
+    blocked = Executor(sim, ext, model, "goal").run(plan, e0, gt, goal=goal)
+    # after the 2nd move the translation is 0.575 m, not 0.8: off by more than the 8 cm
+    # tolerance, and one more predicted 0.4 m cannot make 1.2 m any more
+    assert blocked.monitor == ["ok", "failed", "failed"]
+    assert blocked.detections[0].after_step == 1 and blocked.detections[0].action == "move-forward"
+    assert blocked.detections[-1].action == "(end)"
+
+
+def test_goal_monitor_ignores_what_the_goal_does_not_measure(scripted):
+    from affexp.planning.goals import Goal
+
+    sim, ext, model = scripted
+    goal = Goal.from_config(ADVANCE_1M2, model.layout)
+    gt, e0 = _start(sim, ext, Scene())
+    plan = forward_plan(model, e0, 3)
+    # a ball far to the side appears in the scan but changes no encoder: the id monitor's
+    # scripted ids follow the translation only, the goal monitor looks at it alone
+    ball = SceneObject("sphere", (0.15,), (1.0, 1.0), mass=1.0)
+    gt, _ = _start(sim, ext, Scene((ball,)))
+    result = Executor(sim, ext, model, "goal").run(plan, e0, gt, goal=goal)
+    assert result.monitor == ["ok", "ok", "ok"]
+
+
 def test_replanning_from_the_perceived_entity_keeps_the_achieved_effect(scripted):
     sim, ext, model = scripted
     goal = {"name": "advance", "effect": [{"feature": "encoder.translation", "target": 1.2, "tolerance": 0.15}]}
