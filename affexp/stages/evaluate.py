@@ -64,9 +64,14 @@ def _plain(node: Any) -> Any:
 
 
 def _context(cfg: Any) -> Any:
+    from omegaconf.errors import InterpolationResolutionError
+
     from affexp.execution.scenarios import ScenarioContext
 
-    cache = cfg.get("cache_dir") or "runs/cache"
+    try:   # a config composed outside a Hydra run (tests, notebooks) cannot resolve ${hydra:...}
+        cache = cfg.get("cache_dir") or "runs/cache"
+    except InterpolationResolutionError:
+        cache = str(Path.cwd() / "runs" / "cache")
     return ScenarioContext(simulator=_plain(cfg.get("simulator")), features=_plain(cfg.get("features")), cache_dir=cache)
 
 

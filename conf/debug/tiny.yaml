@@ -14,5 +14,9 @@ collect:
 learn:
   relieff:
     n_features: 200
+  # A dozen instances per action: method=affexp's class sizes (instances_per_class: 30,
+  # min_class_size: 10) would leave one effect class per action; cluster as the thesis does.
+  instances_per_class: null
+  min_class_size: 0
 planner:
   max_depth: 3

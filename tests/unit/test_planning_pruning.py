@@ -7,6 +7,8 @@ its own one-line message; compact predictions must equal full ones.
 
 from __future__ import annotations
 
+import dataclasses
+
 import itertools
 import math
 import re
@@ -261,8 +263,7 @@ def test_compact_predictions_equal_full_ones(learned):
         assert set(model.writes(a)) >= set(np.flatnonzero(np.any(eff != 0, axis=0)))
     with pytest.raises(ConfigError, match="lacks 1 feature\\(s\\) that action 'move-forward' reads"):
         model.compact(np.setdiff1d(index, model.reads("move-forward")[:1]))
-    macro = Macro.from_model(model["move-forward"].__class__(**{**model["move-forward"].__dict__,
-                                                                 "action": "move-forward+move-forward"}))
+    macro = Macro.from_model(dataclasses.replace(model["move-forward"], action="move-forward+move-forward"))
     both = MacroPredictor(model, [macro])
     index = np.unique(np.concatenate([both.reads(a) for a in both.actions]))
     for a in both.actions:
