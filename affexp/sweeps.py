@@ -56,11 +56,14 @@ class MlflowSweepCallback(Callback):
         if not _jobs_compose(config):
             return  # the sweeper reports the bad value itself, before any job runs
         overrides = [str(o) for o in config.hydra.overrides.task]
+        # The user's own ``hydra/...`` choices (launcher, its workers) belong to the sweep's
+        # definition too; ``hydra.mode`` is Hydra's own note that this is a multirun.
+        launcher = [str(o) for o in config.hydra.overrides.hydra if not str(o).startswith("hydra.mode=")]
         node = config.hydra.sweeper.get("params")
         sweeper_params = OmegaConf.to_container(node, resolve=False) if node is not None else {}
         try:
             self.parent = start_parent(config.tracking, overrides, {str(k): str(v) for k, v in sweeper_params.items()},
-                                       sweep_dir=str(config.hydra.sweep.dir))
+                                       sweep_dir=str(config.hydra.sweep.dir), hydra_overrides=launcher)
         except AffexpError as exc:
             # Hydra turns a callback's exceptions into warnings; a sweep without its parent
             # run must not start, so stop here with the one-line error.
@@ -129,9 +132,10 @@ def find_parent(tracking: Any, sweep_dir: str) -> tuple[str, list[str]] | None:
 
 
 def start_parent(tracking: Any, overrides: list[str], sweeper_params: Mapping[str, Any] | None = None,
-                 sweep_dir: str | None = None) -> Tracker:
-    """Create the sweep's parent run: named by the swept overrides, the sweep definition as params."""
-    params, swept = sweep_definition(overrides, sweeper_params)
+                 sweep_dir: str | None = None, hydra_overrides: Sequence[str] = ()) -> Tracker:
+    """Create the sweep's parent run: named by the swept overrides, the sweep definition (with the
+    user's ``hydra/...`` overrides such as the launcher) as params."""
+    params, swept = sweep_definition([*overrides, *hydra_overrides], sweeper_params)
     shown = [f"{k}={v}" for k, v in params.items() if k in {_param_key(s) for s in swept}]
     name = "sweep " + (" ".join(shown) or " ".join(overrides))
     tags = {**source_tags(), "sweep": "parent", "overrides": " ".join(overrides), "sweep.keys": json.dumps(swept)}

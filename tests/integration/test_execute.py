@@ -241,7 +241,8 @@ def test_evaluate_sample_plans_writes_every_field_and_logs(kinematic, tmp_path):
     rec.flush()
     tracker.end()
     results = read_results(out["results_file"])
-    assert results == out["results"] and len(results) == 12
+    n_sample = 13  # the thesis scenes of figures 7.2 and 7.3 plus the two-box stack
+    assert results == out["results"] and len(results) == n_sample
     for r in results:
         assert set(FIELDS) <= set(r) and set(ADDED_FIELDS) <= set(r)
         assert r["plan_status"] == ("found" if r["plan_found"] else "no_plan")
@@ -258,7 +259,7 @@ def test_evaluate_sample_plans_writes_every_field_and_logs(kinematic, tmp_path):
         assert len(fs["objects"]) == n_objects
         assert all({"shape", "size", "position", "yaw"} <= set(o) for o in fs["objects"])
         assert r["timings"]["total_s"] >= r["timings"]["plan_s"] >= 0
-    assert out["execute/all/scenarios"] == 12
+    assert out["execute/all/scenarios"] == n_sample
     assert 0.0 <= out["execute/all/plan_found_rate"] <= 1.0
     table = format_results_table(results)
     assert "advance/clear" in table and "stack/box-left" in table

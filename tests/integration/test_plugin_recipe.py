@@ -73,8 +73,11 @@ def test_the_readme_recipe_builds_a_working_plugin(tmp_path):
                          env={**_env(site), "AFFEXP_CACHE": str(tmp_path / "cache")}, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "clusterer=halfsplit" in out.stdout  # the learned-model table names the plugin's clusterer
-    # Two effect classes per action that changed anything: the plugin did the clustering.
-    assert re.search(r"^move-forward\s+\d+\s+\S+ %\s+\S+ %\s+\S+\s+2\s", out.stdout, re.M), out.stdout
+    # The plugin did the clustering: at most its two classes per action (plus the default
+    # method's "nothing happened" class), where k-means would have made up to a dozen.
+    classes = [int(m.group(1)) for m in re.finditer(r"^(?:move-forward|turn-left|turn-right|lift|drop)\s+\d+\s+\S+ %"
+                                                    r"\s+\S+ %\s+\S+\s+(\d+)\s", out.stdout, re.M)]
+    assert len(classes) == 5 and max(classes) <= 3 and max(classes) >= 2, out.stdout
 
 
 @pytest.fixture(scope="module")
