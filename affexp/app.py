@@ -22,7 +22,7 @@ from typing import Any
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from affexp.errors import AffexpError, ConfigError, Interrupted
+from affexp.errors import OUT_OF_MEMORY, AffexpError, ConfigError, Interrupted
 from affexp.recording import Recorder
 from affexp.run_dirs import register as _register_run_dirs
 from affexp.tracking import Tracker, default_tracking_uri, source_tags
@@ -113,7 +113,9 @@ def hydra_entry(cfg: DictConfig) -> Any:
         parent, keys = found if found else (None, None)
         result = run(cfg, hc.runtime.output_dir, overrides, parent_run_id=parent, sweep_keys=keys)
         value = _objective(result, objective) if objective else None
-    except AffexpError as exc:
+    except (AffexpError, MemoryError) as exc:
+        if isinstance(exc, MemoryError):  # a budget no config value should get past; still one line
+            exc = AffexpError(OUT_OF_MEMORY)
         log.error("affexp: error: %s", exc)
         if not multirun:
             sys.exit(2)

@@ -41,8 +41,9 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"stage outputs and blocks are kept: the same command resumes", file=sys.stderr)
         return 128 + int(signum)
     except MemoryError:
-        print("affexp: error: out of memory; lower the sizes in the config (collect.chunk_size, collect.workers, "
-              "planner.max_memory_mb, the scanner's rays)", file=sys.stderr)
+        from affexp.errors import OUT_OF_MEMORY
+
+        print(f"affexp: error: {OUT_OF_MEMORY}", file=sys.stderr)
         return 2
     finally:
         if previous is not None:

@@ -32,6 +32,12 @@ class MissingExtraError(AffexpError):
     """An optional dependency is needed for the selected feature but not installed."""
 
 
+#: What the command says when memory ran out all the same (every size in the config has a
+#: budget; this is the last line of defence, still one line).
+OUT_OF_MEMORY = ("out of memory; lower the sizes in the config (collect.chunk_size, collect.workers, "
+                 "planner.max_memory_mb, the scanner's rays, the features' grid)")
+
+
 class Interrupted(BaseException):
     """SIGTERM, raised in the main thread like SIGINT's ``KeyboardInterrupt`` (and, like it,
     not an ``Exception``): the job unwinds, ends its MLflow run as KILLED and the command

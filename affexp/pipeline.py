@@ -9,6 +9,7 @@ together; each stage is a plain function in :mod:`affexp.stages`.
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -40,6 +41,10 @@ def validate_config(cfg: DictConfig) -> None:
     depth = cfg.planner.get("max_depth")
     if depth is not None and (not _is_int(depth) or depth < 1):
         raise ConfigError(f"planner.max_depth must be an integer >= 1, got {depth!r}")
+    budget = cfg.planner.get("max_memory_mb")
+    if budget is not None and _is_int(budget) and budget > (ram := _physical_memory_mb()):
+        raise ConfigError(f"planner.max_memory_mb={budget} is more than this machine's {ram} MB of memory; "
+                          f"a budget must be one the machine can pay")
     inputs = cfg.get("inputs") or {}
     needs_model = any(s in cfg.stages for s in ("learn", "plan", "execute", "sequences"))
     if "collect" in cfg.stages or (needs_model and not inputs.get("model") and not inputs.get("dataset")):
@@ -52,6 +57,10 @@ def validate_config(cfg: DictConfig) -> None:
         LearnSettings.from_mapping(_plain(cfg.learn))
     if any(s in cfg.stages for s in ("plan", "execute")):
         _validate_goal_and_scenarios(cfg)
+
+
+def _physical_memory_mb() -> int:
+    return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2**20)
 
 
 def _is_int(value: Any) -> bool:

@@ -61,6 +61,11 @@ class Block:
         return out
 
 
+#: The most features a layout may have: every relation instance is a row of this many
+#: float32s (the thesis' layout has 35 103; a million is 4 MB an instance).
+MAX_FEATURES = 1_000_000
+
+
 class FeatureLayout:
     """Names <-> indices, sensor groups and maximum changes of a feature vector."""
 
@@ -75,6 +80,10 @@ class FeatureLayout:
             if not b.max_change > 0:
                 raise ConfigError(f"feature kind {b.kind!r} needs a positive max_change, got {b.max_change}")
         offsets = np.cumsum([0] + [b.size for b in self.blocks])
+        if offsets[-1] > MAX_FEATURES:  # checked before anything of that size is allocated
+            sizes = ", ".join(f"{b.kind} {b.size}" for b in self.blocks if b.size > 1)
+            raise ConfigError(f"the feature layout would have {int(offsets[-1])} features ({sizes}), more than "
+                              f"{MAX_FEATURES}; lower the extractor's grid or bins")
         self._offsets = {b.kind: int(o) for b, o in zip(self.blocks, offsets)}
         self.n_features = int(offsets[-1])
         self.max_change = np.concatenate([np.full(b.size, b.max_change, dtype=np.float64) for b in self.blocks])
@@ -102,9 +111,10 @@ class FeatureLayout:
             raise ConfigError(self._unknown(name)) from None
 
     def indices(self, pattern: str) -> np.ndarray:
-        """Indices of every feature the name or pattern selects (see module docstring)."""
-        if pattern in self._index_of:
-            return np.array([self._index_of[pattern]])
+        """Indices of every feature the name or pattern selects (see module docstring).
+
+        Computed from the blocks' shapes, an exact name too: the table of every name is only
+        built if something asks for it (near ``MAX_FEATURES`` it takes 100 MB and seconds)."""
         m = _NAME.match(pattern.strip())
         if not m:
             raise ConfigError(self._unknown(pattern))

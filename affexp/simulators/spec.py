@@ -40,6 +40,10 @@ def _from_mapping(cls: type, values: dict[str, Any] | None, what: str) -> Any:
     return cls(**values)
 
 
+#: The most rays a scan may have (1000 x 1000; the thesis' scanner has 180 x 180).
+MAX_RAYS = 1_000_000
+
+
 @dataclass(frozen=True)
 class ScannerSpec:
     rows: int = 180
@@ -53,8 +57,13 @@ class ScannerSpec:
     origin: tuple[float, float, float] = (0.20, 0.0, 0.40)
 
     def __post_init__(self) -> None:
+        if any(isinstance(v, bool) or not isinstance(v, int) for v in (self.rows, self.cols)):
+            raise ConfigError(f"scanner.rows and .cols must be integers, got {self.rows!r} x {self.cols!r}")
         if self.rows < 2 or self.cols < 2:
             raise ConfigError(f"scanner needs at least 2 x 2 rays, got {self.rows} x {self.cols}")
+        if self.rows * self.cols > MAX_RAYS:  # every scan, stored twice per instance, is this big
+            raise ConfigError(f"scanner has {self.rows} x {self.cols} rays, more than {MAX_RAYS}; the thesis' "
+                              f"scanner has 180 x 180")
         if not self.max_range > 0:
             raise ConfigError(f"scanner.max_range must be positive, got {self.max_range}")
         if self.noise_sigma < 0:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -88,6 +89,10 @@ CONFIG_MISTAKES = [
     (["goal=../../../../tmp/x"], ["is a path", "config name", "advance"]),
     (["goal.effect=[{feature:'scan.mean[-3:,0:1]',target:1.0}]"], ["range '-3:' is not within 0:30"]),
     (["goal.effect=[{feature:'scan.mean[0:99,0:1]',target:1.0}]"], ["range '0:99' is not within 0:30"]),
+    # Sizes whose arrays would not fit: a scan, a feature vector, a planner budget.
+    (["simulator.scanner.rows=100000"], ["scanner has 100000 x 90 rays, more than 1000000"]),
+    (["features.phi_bins=2000"], ["the feature layout would have", "more than 1000000", "bins"]),
+    (["planner.max_memory_mb=100000000"], ["planner.max_memory_mb=100000000 is more than this machine's"]),
 ]
 
 
@@ -110,6 +115,22 @@ def learned(tmp_path_factory):
     dataset = next((cwd / "cache" / "collect").glob("*/manifest.json")).parent
     model = next((cwd / "cache" / "learn").glob("*/model.affexp"))
     return cwd, dataset, model
+
+
+def test_a_search_too_deep_for_memory_ends_at_its_budget(learned, tmp_path):
+    """`planner.max_depth=100` used to be killed by the kernel's OOM killer: the search stops
+    at the planner's memory budget with a plan message, and the job ends normally."""
+    _, _, model = learned
+    out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", "recording.enabled=false",
+                   "planner.max_depth=100", "planner.max_memory_mb=16"], tmp_path, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert "Traceback" not in out.stderr
+    results = next(ln.split(": ", 1)[1] for ln in out.stdout.splitlines() if ln.startswith("results: "))
+    lines = [json.loads(ln) for ln in Path(results).read_text().splitlines()]
+    assert lines and {r["plan_status"] for r in lines} <= {"found", "no_plan", "budget_exhausted"}, lines
+    stopped = [r["plan_message"] for r in lines if r["plan_status"] == "budget_exhausted"]
+    assert stopped and all("planner.max_memory_mb=16 holds" in m for m in stopped), [r["plan_message"] for r in lines]
+    assert out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
 
 
 def _scenario_file(path: Path, objects: str) -> Path:
