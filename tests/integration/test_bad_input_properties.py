@@ -179,8 +179,17 @@ def _peak_rss_mb() -> float:
 
 def _measured(fn: Any, *args: Any) -> tuple[Any, float]:
     """``fn(*args)`` and how far it raised this process's peak RSS (Linux resets the peak on
-    writing 5 to clear_refs: far cheaper per call than tracemalloc)."""
-    Path("/proc/self/clear_refs").write_text("5")
+    writing 5 to clear_refs: far cheaper per call than tracemalloc, used where that is refused)."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        import tracemalloc
+
+        tracemalloc.start()
+        try:
+            return fn(*args), tracemalloc.get_traced_memory()[1] / 2**20
+        finally:
+            tracemalloc.stop()
     before = _peak_rss_mb()
     result = fn(*args)
     return result, _peak_rss_mb() - before

@@ -3,9 +3,9 @@ dataset and model hashes of an uninterrupted run.
 
 Through the real command. The kill points come from one seeded generator: a signal
 (``kill -9`` of the job alone, SIGTERM, or Ctrl-C to the whole process group) and a moment -
-after a random number of collection blocks are on disk, or a random time into the learn
-stage (a fraction of what learning took uninterrupted, measured here, so the points fall
-inside the stage at any machine load). Every killed job's MLflow run ends KILLED (the next
+after a random number of collection blocks more are on disk, or a moment in the learn stage (just
+after a random one of its progress lines: fitting, each action, saving and logging the model -
+points in the stage's work, not in wall time, so they fall inside it at any machine load). Every killed job's MLflow run ends KILLED (the next
 job ends a ``kill -9``-ed one), the last run is FINISHED, and no worker outlives its job.
 """
 
@@ -38,7 +38,6 @@ class Job:
 
     def __init__(self, cwd: Path) -> None:
         self.proc = _cli(CHAOS, cwd)
-        self.learning = threading.Event()
         self.err: list[str] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -46,8 +45,10 @@ class Job:
     def _read(self) -> None:
         for line in self.proc.stderr:
             self.err.append(line)
-            if line.startswith("learn: fitting"):
-                self.learning.set()
+
+    def learn_lines(self) -> int:
+        """How many progress lines the learn stage has printed so far."""
+        return sum(ln.startswith("learn: ") for ln in list(self.err))
 
     def wait_for(self, ready: Callable[[], bool], timeout: float = 300) -> bool:
         """Poll ``ready()`` until it holds (True) or the job ends by itself (False)."""
@@ -89,30 +90,34 @@ def _blocks(cwd: Path) -> int:
 @pytest.mark.slow
 def test_a_job_killed_at_random_points_resumes_to_the_same_hashes(tmp_path_factory: pytest.TempPathFactory) -> None:
     ref = Job(tmp_path_factory.mktemp("uninterrupted"))
-    assert ref.wait_for(ref.learning.is_set)
-    learn_started = time.monotonic()
     code, out, err = ref.finish()
-    learn_seconds = time.monotonic() - learn_started
     assert code == 0, err[-3000:]
     reference = _hashes(out)
+    learn_lines = ref.learn_lines()
+    assert learn_lines >= 3, err[-3000:]
 
     rng = random.Random(SEED)
-    points = [("collect", k) for k in sorted(rng.sample(range(1, SETTINGS), KILLS_IN_COLLECT))]
-    points += [("learn", rng.uniform(0.02, 0.9) * learn_seconds) for _ in range(KILLS_IN_LEARN)]
+    # ``d`` blocks more than the job found on disk (so the kill lands in this job's collection,
+    # after its MLflow run began), or at the learn stage's first line if collecting ended first.
+    points = [("collect", rng.randint(1, 3)) for _ in range(KILLS_IN_COLLECT)]
+    # After learn line j (the last one says the model is being logged), up to 50 ms more.
+    points += [("learn", (rng.randint(1, learn_lines), rng.uniform(0, 0.05))) for _ in range(KILLS_IN_LEARN)]
     cwd = tmp_path_factory.mktemp("chaos")
     landed = []
     for stage, at in points:
         sig = rng.choice(SIGNALS)
         job = Job(cwd)
         if stage == "collect":
-            reached = job.wait_for(lambda k=at: _blocks(cwd) >= k)
-        else:  # ``at`` seconds into the learn stage
-            reached = job.wait_for(job.learning.is_set)
+            target = _blocks(cwd) + at
+            reached = job.wait_for(lambda: _blocks(cwd) >= target or job.learn_lines() >= 1)
+        else:  # just after learn progress line ``line``
+            line, extra = at
+            reached = job.wait_for(lambda: job.learn_lines() >= line)
             begun = time.monotonic()
-            reached = reached and job.wait_for(lambda: time.monotonic() - begun >= at)
-        assert reached, f"the job ended by itself before the kill at {stage} {at:.2f} (status {job.proc.returncode})"
+            reached = reached and job.wait_for(lambda: time.monotonic() - begun >= extra)
+        assert reached, f"the job ended by itself before the kill at {stage} {at} (status {job.proc.returncode})"
         job.interrupt(sig)
-        landed.append((stage, round(at, 2), signal.Signals(sig).name, _blocks(cwd)))
+        landed.append((stage, at, signal.Signals(sig).name, _blocks(cwd)))
 
     code, out, err = Job(cwd).finish()
     assert code == 0, err[-3000:]
