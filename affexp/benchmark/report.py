@@ -46,11 +46,14 @@ def job_label(job: Path) -> tuple[str, int]:
     over_file = job / ".hydra" / "overrides.yaml"
     cfg = yaml.safe_load(cfg_file.read_text()) if cfg_file.is_file() else {}
     overrides = yaml.safe_load(over_file.read_text()) if over_file.is_file() else []
-    method = ((cfg or {}).get("method") or {}).get("name", "?")
-    extra = [o for o in overrides or [] if not o.split("=")[0].lstrip("+~") in ("seed", "method", "experiment")
-             and not o.startswith("hydra")]
-    label = method if not extra else f"{method} " + " ".join(extra)
-    return label, int((cfg or {}).get("seed", 0))
+    cfg = cfg or {}
+    method = (cfg.get("method") or {}).get("name", "?")
+    ablation = (cfg.get("ablation") or {}).get("name")
+    scene_set = (((cfg.get("execute") or {}).get("generators") or {}).get("benchmark") or {}).get("seed", "?")
+    shown = ("seed", "method", "experiment", "ablation", "execute.generators.benchmark.seed")
+    extra = [o for o in overrides or [] if not o.split("=")[0].lstrip("+~") in shown and not o.startswith("hydra")]
+    label = " ".join([method + (f"+{ablation}" if ablation else ""), *extra, f"(set {scene_set})"])
+    return label, int(cfg.get("seed", 0))
 
 
 def group_jobs(jobs: Sequence[Path]) -> dict[str, dict[int, list[dict[str, Any]]]]:

@@ -85,21 +85,41 @@ class NeighborEffects(BaseEstimator):
     the thesis' form); ``target`` predicts the neighbours' *resulting* values in the region
     the action changes (``effect = neighbour before + neighbour effect - e`` there), so the
     predicted entity is one the robot has really seen, however the search got here.
+
+    ``target_groups``: sensor groups (of the feature layout, e.g. ``crane``) predicted as in
+    ``target`` mode even when ``mode`` is ``delta``. A rope's tension is a state, not a
+    geometry: after a drop it is zero and after a lift the load's weight, whatever it was
+    before; adding a neighbour's change instead predicts negative tensions after a lift
+    and a drop of different boxes.
+
+    ``null_is_zero``: when the classifier names the "nothing happened" class (``learn.null_effect``,
+    passed to ``fit`` as ``null_class``), predict exactly no change rather than a neighbour's
+    sensor noise, so that the planner's no-op pruning drops the step. Without it a drop on an
+    empty crane "changes" the scan by a neighbour's noise, and five such drops add up to a
+    stacked box in the predicted scan (measured: most stack plans on unsolvable scenes).
     """
 
     def __init__(self, n_neighbors: int = 1, within_class: bool = True, weights: str = "uniform",
-                 space: str = "entity", mode: str = "delta"):
+                 space: str = "entity", mode: str = "delta", target_groups: tuple[str, ...] | list[str] = (),
+                 null_is_zero: bool = True):
         self.n_neighbors = n_neighbors
         self.within_class = within_class
         self.weights = weights
         self.space = space
         self.mode = mode
+        self.target_groups = target_groups
+        self.null_is_zero = null_is_zero
 
     def _check(self) -> None:
         if isinstance(self.n_neighbors, bool) or not isinstance(self.n_neighbors, int) or self.n_neighbors < 1:
             raise ConfigError(f"effect_predictor neighbors: n_neighbors must be an integer >= 1, got {self.n_neighbors!r}")
         if self.weights not in ("uniform", "distance"):
             raise ConfigError(f"effect_predictor neighbors: weights must be uniform or distance, got {self.weights!r}")
+        if isinstance(self.target_groups, str) or not all(isinstance(g, str) for g in self.target_groups):
+            raise ConfigError(f"effect_predictor neighbors: target_groups must be a list of feature groups, "
+                              f"got {self.target_groups!r}")
+        if not isinstance(self.null_is_zero, bool):
+            raise ConfigError(f"effect_predictor neighbors: null_is_zero must be true or false, got {self.null_is_zero!r}")
         if not isinstance(self.within_class, bool):
             raise ConfigError(f"effect_predictor neighbors: within_class must be true or false, got {self.within_class!r}")
         if self.space not in SPACES:
@@ -130,19 +150,36 @@ class NeighborEffects(BaseEstimator):
                     sl = layout.slice(kind)
                     keep |= (relevant_effect >= sl.start) & (relevant_effect < sl.stop)
             space = relevant_effect[keep]
-        current = relevant_effect if self.mode == "target" else np.zeros(0, dtype=np.int64)
+        current = relevant_effect[self._targets(relevant_effect, layout)]
         return np.asarray(space, dtype=np.int64), np.asarray(current, dtype=np.int64)
+
+    def _targets(self, relevant_effect: np.ndarray, layout: Any) -> np.ndarray:
+        """Mask over the relevant effect features predicted as resulting values."""
+        if self.mode == "target":
+            return np.ones(relevant_effect.size, dtype=bool)
+        mask = np.zeros(relevant_effect.size, dtype=bool)
+        if len(self.target_groups):
+            if layout is None:
+                raise ConfigError("effect_predictor neighbors: target_groups needs the feature layout")
+            known = {b.group for b in layout.blocks}
+            for g in self.target_groups:
+                if g not in known:
+                    raise ConfigError(f"effect_predictor neighbors: target_groups has {g!r}; the feature "
+                                      f"groups are {', '.join(sorted(known))}")
+                mask |= layout.group_mask(g)[relevant_effect]
+        return mask
 
     def fit(self, X: np.ndarray, effects: np.ndarray, labels: np.ndarray, prototypes: np.ndarray | None = None, *,
             relevant_entity: np.ndarray | None = None, relevant_effect: np.ndarray | None = None,
-            layout: Any = None) -> "NeighborEffects":
+            layout: Any = None, null_class: int | None = None) -> "NeighborEffects":
         """``X`` holds the training entities on :meth:`input_features` (in that order);
-        without the feature indices (a plain call) X's columns are the space itself."""
+        without the feature indices (a plain call) X's columns are the space itself.
+        ``null_class``: the id of the "nothing happened" class, if the classes have one."""
         self._check()
         X = np.asarray(X)
         effects = np.asarray(effects, dtype=np.float32)
         if relevant_entity is None:
-            if self.mode == "target" or self.space == "effect":
+            if self.mode == "target" or self.space == "effect" or len(self.target_groups):
                 raise ConfigError("effect_predictor neighbors: space=effect and mode=target need the feature indices")
             relevant_entity, relevant_effect = np.arange(X.shape[1]), np.zeros(0, dtype=np.int64)
         space, current = self._columns(np.asarray(relevant_entity, dtype=np.int64),
@@ -153,6 +190,7 @@ class NeighborEffects(BaseEstimator):
                               f"{self.inputs_.size} (input_features)")
         self.space_pos_ = np.searchsorted(self.inputs_, space)
         self.current_pos_ = np.searchsorted(self.inputs_, current)
+        self.target_cols_ = np.flatnonzero(self._targets(np.asarray(relevant_effect, dtype=np.int64), layout))
         Z = X[:, self.space_pos_]
         self.mean_ = Z.mean(axis=0, dtype=np.float64) if len(Z) else np.zeros(Z.shape[1])
         std = Z.std(axis=0, dtype=np.float64) if len(Z) else np.ones(Z.shape[1])
@@ -164,15 +202,20 @@ class NeighborEffects(BaseEstimator):
         # What a neighbour's instance makes of the region the action changes: its effect
         # (delta), or its resulting values there (target). 85-94 % of the relevant effect
         # values are exactly zero at thesis size (cells where nothing moved); kept sparse.
-        result = effects if self.mode == "delta" else (X[:, self.current_pos_] + effects).astype(np.float32)
+        result = effects.copy() if self.target_cols_.size else effects
+        if self.target_cols_.size:
+            result[:, self.target_cols_] += X[:, self.current_pos_].astype(np.float32)
         del Z
         self.results_ = sparse.csr_matrix(result)
         self.labels_ = np.asarray(labels, dtype=np.int64)
-        if self.mode == "delta":
-            self.bounds_ = _bounds(effects)
-        else:   # any resulting value minus any value the region can hold
-            lo, hi = _bounds(result)
-            self.bounds_ = (lo - hi, hi - lo)
+        self.null_class_ = None if null_class is None or not self.null_is_zero else int(null_class)
+        lo, hi = _bounds(effects)
+        if self.target_cols_.size:   # any resulting value minus any value seen there before or after
+            rlo, rhi = _bounds(result[:, self.target_cols_])
+            xlo, xhi = _bounds(X[:, self.current_pos_])
+            lo[self.target_cols_] = rlo - np.maximum(rhi, xhi)
+            hi[self.target_cols_] = rhi - np.minimum(rlo, xlo)
+        self.bounds_ = (lo, hi)
         return self
 
     def neighbors(self, X: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -213,6 +256,11 @@ class NeighborEffects(BaseEstimator):
         for j in range(rows.shape[1]):       # k sparse row gathers, each B x d
             part = self.results_[rows[:, j]]
             out += w[:, j:j + 1] * (part.toarray() if sparse.issparse(part) else part)
-        if self.mode == "target":
-            out -= np.asarray(X, dtype=np.float64)[:, self.current_pos_]
+        tcols = getattr(self, "target_cols_", None)
+        if tcols is None and self.mode == "target":   # a model saved before target_groups
+            tcols = np.arange(out.shape[1])
+        if tcols is not None and tcols.size:
+            out[:, tcols] -= np.asarray(X, dtype=np.float64)[:, self.current_pos_]
+        if getattr(self, "null_class_", None) is not None:
+            out[np.asarray(ids, dtype=np.int64) == self.null_class_] = 0.0
         return out

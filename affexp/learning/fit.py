@@ -22,6 +22,7 @@ float64 (640 MB for 10 000 instances of one action with 8 000 relevant features)
 
 from __future__ import annotations
 
+import inspect
 import time
 import zlib
 from collections.abc import Mapping
@@ -34,7 +35,7 @@ from affexp.errors import DataError
 from affexp.features.layout import FeatureLayout
 from affexp.learning import relevance, weighting
 from affexp.learning.components import build_classifier, build_clusterer, build_effect_predictor, describe
-from affexp.learning.effect_classes import effect_classes
+from affexp.learning.effect_classes import effect_classes, null_mask
 from affexp.learning.evaluation import fit_or_constant, held_out_scores
 from affexp.learning.model import ActionModel, AffordanceModel
 from affexp.learning.prototypes import prototypes
@@ -66,6 +67,15 @@ def _check_inputs(entities: np.ndarray, effects: np.ndarray, actions: np.ndarray
         if arr.ndim != 2 or arr.shape != (n, layout.n_features):
             raise DataError(f"{name} have shape {arr.shape} but the dataset has {n} instances of "
                             f"{layout.n_features} features; the dataset is inconsistent, re-run collect")
+
+
+def null_class(values: np.ndarray, rel_effect: np.ndarray, layout: FeatureLayout, labels: np.ndarray,
+               settings: Any) -> int | None:
+    """Id 0 when the classes have a "nothing happened" class (``learn.null_effect``), else None."""
+    if settings.null_effect is None or rel_effect.size == 0 or not (labels == 0).any():
+        return None
+    null = null_mask(values, rel_effect, layout, settings.change_threshold, settings.null_effect)
+    return 0 if null[labels == 0].mean() >= 0.5 else None
 
 
 def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, action: str, layout: FeatureLayout, *,
@@ -136,8 +146,11 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
     inputs = np.asarray(predictor.input_features(rel_entity, rel_effect, layout), dtype=np.int64) \
         if hasattr(predictor, "input_features") else rel_entity
     xin = x if np.array_equal(inputs, rel_entity) else read_block(entities, rows, inputs)
-    predictor.fit(xin, values, labels, kept, **({"relevant_entity": rel_entity, "relevant_effect": rel_effect,
-                                                 "layout": layout} if hasattr(predictor, "input_features") else {}))
+    context: dict[str, Any] = {"relevant_entity": rel_entity, "relevant_effect": rel_effect, "layout": layout} \
+        if hasattr(predictor, "input_features") else {}
+    if "null_class" in inspect.signature(predictor.fit).parameters:
+        context["null_class"] = null_class(values, rel_effect, layout, labels, settings)
+    predictor.fit(xin, values, labels, kept, **context)
     del xin
     lap("effect_predictor")
 

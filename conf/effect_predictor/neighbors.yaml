@@ -17,3 +17,10 @@ space: entity
 # "delta": next entity = entity + the neighbours' effect (the thesis' form); "target": the
 # region the action changes takes the neighbours' resulting values (an entity really seen).
 mode: delta
+# When the classifier names the "nothing happened" class (learn.null_effect), predict no
+# change at all instead of a neighbour's sensor noise: the planner's no-op pruning then drops
+# the step (repeated drops on an empty crane otherwise "stack" a box in the predicted scan).
+null_is_zero: true
+# Sensor groups predicted as resulting values even in delta mode (e.g. [crane]: after a drop
+# the rope carries nothing, after a lift the load's weight). [] keeps every feature a change.
+target_groups: [crane]

@@ -112,3 +112,42 @@ def test_goal_metrics_count_what_they_say() -> None:
     assert m["success"] == 0.5 and m["false_plans"] == 0.5
     assert m["extra_steps"] == 0.0          # +0, -1, +1
     assert m["monitor_precision"] == pytest.approx(1 / 2) and m["monitor_recall"] == pytest.approx(1 / 2)
+
+
+def _job(root: Path, name: str, method: str, seed: int, scene_set: int, rows: list[dict],
+         ablation: str | None = None, extra: tuple[str, ...] = ()) -> Path:
+    import json
+
+    import yaml
+
+    job = root / name
+    (job / ".hydra").mkdir(parents=True)
+    cfg = {"seed": seed, "method": {"name": method}, "ablation": {"name": ablation} if ablation else None,
+           "execute": {"generators": {"benchmark": {"seed": scene_set}}}}
+    (job / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
+    overrides = [f"seed={seed}", f"method={method}", "experiment=heldout", *extra]
+    (job / ".hydra" / "overrides.yaml").write_text(yaml.safe_dump(overrides))
+    from affexp.execution.results import ADDED_FIELDS, FIELDS
+
+    full = [{**{f: None for f in (*FIELDS, *ADDED_FIELDS)}, "schema": 1, **r} for r in rows]
+    (job / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in full))
+    return job
+
+
+def test_the_report_pools_seeds_per_method_and_scene_set(tmp_path: Path, capsys) -> None:
+    from affexp.benchmark.report import main
+
+    good = [_line("positive", True, True, ["lift"], 1), _line("negative", False, None, [], 0)]
+    bad = [_line("positive", False, None, [], 1), _line("negative", True, False, ["lift"], 0)]
+    _job(tmp_path, "a0", "affexp", 0, 4242, good)
+    _job(tmp_path, "a1", "affexp", 1, 4242, bad)
+    _job(tmp_path, "t0", "thesis", 0, 4242, bad, ablation="sampler")
+    _job(tmp_path, "t1", "thesis", 0, 2027, good, extra=("planner.max_depth=4",))
+    assert main([str(tmp_path)]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "method" not in line]
+    by_label = {r.split(" | ")[0][2:]: r for r in rows}
+    assert set(by_label) == {"affexp (set 4242)", "thesis+sampler (set 4242)",
+                             "thesis planner.max_depth=4 (set 2027)"}
+    assert "| 2 | 50 % (" in by_label["affexp (set 4242)"]          # one of two positives over two seeds
+    assert "| 1 | 0 % (" in by_label["thesis+sampler (set 4242)"]
+    assert main([str(tmp_path / "missing")]) == 2

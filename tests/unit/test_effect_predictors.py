@@ -122,3 +122,29 @@ def test_effect_space_reads_where_things_are_in_the_changed_region_and_target_mo
                                                 relevant_entity=rel_entity, relevant_effect=rel_effect, layout=lay)
     assert delta.inputs_.tolist() == [1, 2, 9]
     np.testing.assert_allclose(delta.predict(e[:, [0, 1, 3]], np.array([0])), effects[1:])
+
+
+def test_target_groups_predict_the_crane_as_a_state_and_the_scan_as_a_change() -> None:
+    lay = grid_layout()          # features: 0-2 scan.mean, 3-8 phi_hist, 9 tension
+    rel_entity, rel_effect = np.array([1, 9]), np.array([1, 9])
+    p = NeighborEffects(target_groups=["crane"])
+    assert p.input_features(rel_entity, rel_effect, lay).tolist() == [1, 9]
+    # A lift of a 60 N box: the scan cell gets 0.5 nearer, the rope carries 60 N.
+    X, effects = np.array([[2.0, 0.0]]), np.array([[-0.5, 60.0]])
+    p.fit(X, effects, np.array([1]), None, relevant_entity=rel_entity, relevant_effect=rel_effect, layout=lay)
+    # On a rope already carrying 20 N the tension becomes 60 N (not 80); the scan still moves by -0.5.
+    np.testing.assert_allclose(p.predict(np.array([[3.0, 20.0]]), np.array([1])), [[-0.5, 40.0]])
+    assert p.bounds_[0][1] <= 40.0 <= p.bounds_[1][1] and p.bounds_[1][1] == 60.0
+    with pytest.raises(ConfigError, match="target_groups has 'rope'.*crane"):
+        NeighborEffects(target_groups=["rope"]).fit(X, effects, np.array([1]), None, relevant_entity=rel_entity,
+                                                    relevant_effect=rel_effect, layout=lay)
+
+
+def test_the_null_class_predicts_no_change_at_all() -> None:
+    X, effects, labels = data()
+    p = NeighborEffects().fit(X, effects, labels, null_class=0)
+    got = p.predict(np.array([[1.2, 0.0], [10.9, 0.0]]), np.array([0, 1]))
+    np.testing.assert_array_equal(got[0], [0.0, 0.0])          # row 1's (1, -1) is its noise
+    np.testing.assert_allclose(got[1], [11.0, -11.0])
+    keep = NeighborEffects(null_is_zero=False).fit(X, effects, labels, null_class=0)
+    np.testing.assert_allclose(keep.predict(np.array([[1.2, 0.0]]), np.array([0])), [[1.0, -1.0]])
