@@ -452,7 +452,9 @@ def test_dart_lift_goal_finds_no_plan_without_an_object(dart):
 
 # The thesis' data size (1 000 settings, 20 effect classes, depth 5) at a 90 x 90 scan:
 # the 300-setting model above still drives into a box it sees ahead.
-DART_THESIS = ["simulator=dart", *SMALL_SCAN, "collect.settings=1000", "collect.workers=2",
+# The thesis' own method (figure 7.2 b is its result); method=affexp's advance plans are
+# judged on the scene benchmark's box-ahead scenes instead (docs/science.md).
+DART_THESIS = ["method=thesis", "simulator=dart", *SMALL_SCAN, "collect.settings=1000", "collect.workers=2",
                "collect.record_interactions=0", "planner.max_depth=5"]
 
 
