@@ -24,6 +24,7 @@ process, a joblib worker, a SLURM node - finds its parent through that tag
 from __future__ import annotations
 
 import atexit
+import contextlib
 import json
 import re
 import sys
@@ -56,7 +57,8 @@ class MlflowSweepCallback(Callback):
         if not _jobs_compose(config):
             return  # the sweeper reports the bad value itself, before any job runs
         overrides = [str(o) for o in config.hydra.overrides.task]
-        sweeper_params = OmegaConf.to_container(config.hydra.sweeper.get("params") or {}, resolve=False)
+        params = config.hydra.sweeper.get("params")  # None for a sweep of command-line overrides only
+        sweeper_params = OmegaConf.to_container(params, resolve=False) if params is not None else {}
         try:
             self.parent = start_parent(config.tracking, overrides, {str(k): str(v) for k, v in sweeper_params.items()},
                                        sweep_dir=str(config.hydra.sweep.dir))
@@ -82,6 +84,8 @@ class MlflowSweepCallback(Callback):
         """A sweep that stopped with an exception never reaches ``on_multirun_end``."""
         if self.parent is not None:
             self.parent.set_tags({"sweep.aborted": "true"})
+            with contextlib.suppress(Exception):  # at exit: the store may be gone already
+                _end_orphans(self.parent, _children(self.parent, self.parent.experiment_id))
             self.parent.end("FAILED")
             self.parent = None
 
@@ -147,8 +151,8 @@ def finish_parent(parent: Tracker) -> tuple[str, int, int]:
     if not parent.enabled:
         return "FINISHED", 0, 0
     run = parent.client.get_run(parent.run_id)
-    children = parent.client.search_runs(
-        [run.info.experiment_id], filter_string=f"tags.mlflow.parentRunId = '{parent.run_id}'", max_results=50000)
+    children = _children(parent, run.info.experiment_id)
+    _end_orphans(parent, children)
     failed = sum(c.info.status != "FINISHED" for c in children)
     status = "FINISHED" if children and not failed else "FAILED"
     parent.log_metrics({"children": len(children), "children_failed": failed}, prefix="sweep/")
@@ -159,6 +163,21 @@ def finish_parent(parent: Tracker) -> tuple[str, int, int]:
         parent.set_tags({"sweep.step": step_key})
     parent.end(status)
     return status, failed, len(children)
+
+
+def _children(parent: Tracker, experiment_id: str) -> list[Any]:
+    return parent.client.search_runs(
+        [experiment_id], filter_string=f"tags.mlflow.parentRunId = '{parent.run_id}'", max_results=50000)
+
+
+def _end_orphans(parent: Tracker, children: Sequence[Any]) -> None:
+    """Children still RUNNING when the sweep ends lost their job with its process (a killed
+    worker, a lost cluster node): end them KILLED, so the UI does not show them running."""
+    from affexp.tracking import retry_locked
+
+    for child in children:
+        if child.info.status == "RUNNING":  # counted as failed by the caller, whatever it ends as
+            retry_locked(lambda run_id=child.info.run_id: parent.client.set_terminated(run_id, "KILLED"))
 
 
 def _parse(overrides: Sequence[str]) -> list[Any]:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
-from affexp.errors import ConfigError, MissingExtraError
+from affexp.errors import ConfigError
 
 J = TypeVar("J")
 R = TypeVar("R")
@@ -18,21 +18,26 @@ R = TypeVar("R")
 BACKENDS = ("joblib", "ray")
 
 
-def run_jobs(fn: Callable[[J], R], jobs: Sequence[J], backend: str = "joblib", workers: int = 1,
-             ray_address: str | None = None) -> Iterator[R]:
-    """Yield ``fn(job)`` for every job as it completes.
+def run_jobs(fn: Callable[[J], Any], jobs: Sequence[J], backend: str = "joblib", workers: int = 1,
+             ray_address: str | None = None, land: Callable[[J, Any], R] | None = None) -> Iterator[R]:
+    """Yield ``fn(job)`` for every job as it completes - or, when ``land`` is given,
+    ``land(job, fn(job))`` with ``land`` run in this process (the Ray backend's workers may
+    be on machines that do not see this one's files; joblib's share them, and ``fn`` must
+    then do the whole job itself, ``land`` being ignored).
 
     ``workers=1`` with joblib runs in this process (no pickling, easy debugging). With Ray,
-    ``ray_address`` (``None`` = start or join a local instance, ``"auto"`` = the cluster
-    this machine belongs to) is passed to ``ray.init`` unless Ray is already initialised;
-    ``workers`` bounds the number of chunks in flight.
+    ``workers`` bounds the chunks in flight and ``ray_address`` says which cluster to join
+    (see :mod:`affexp.cluster`: ``None`` means ``$RAY_ADDRESS`` if set, else a local
+    instance of ``workers`` CPUs).
     """
     if workers < 1:
         raise ConfigError(f"collect.workers must be >= 1, got {workers}")
     if backend == "joblib":
         return _joblib(fn, jobs, workers)
     if backend == "ray":
-        return _ray(fn, jobs, workers, ray_address)
+        from affexp.collection.ray_backend import run_on_ray
+
+        return run_on_ray(fn, jobs, workers, ray_address, land)
     raise ConfigError(f"unknown collect.backend {backend!r}; choose one of {', '.join(BACKENDS)}")
 
 
@@ -45,30 +50,3 @@ def _joblib(fn: Callable[[J], R], jobs: Sequence[J], workers: int) -> Iterator[R
 
     parallel = Parallel(n_jobs=min(workers, len(jobs)), backend="loky", return_as="generator_unordered")
     yield from parallel(delayed(fn)(job) for job in jobs)
-
-
-def _ray(fn: Callable[[J], R], jobs: Sequence[J], workers: int, address: str | None) -> Iterator[R]:
-    try:
-        import ray
-    except ImportError:
-        raise MissingExtraError("collect.backend=ray needs Ray: pip install affexp[ray]") from None
-    started = not ray.is_initialized()
-    if started:  # ours to start, ours to stop: a local instance sized to ``workers``
-        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False}
-        if address is None:
-            kwargs["num_cpus"] = workers
-        else:
-            kwargs["address"] = address
-        ray.init(**kwargs)
-    try:
-        remote = ray.remote(num_cpus=1, max_retries=0)(fn)
-        pending: list[Any] = []
-        queue = list(jobs)
-        while queue or pending:
-            while queue and len(pending) < workers:
-                pending.append(remote.remote(queue.pop(0)))
-            done, pending = ray.wait(pending, num_returns=1)
-            yield ray.get(done[0])
-    finally:
-        if started:
-            ray.shutdown()

@@ -4,9 +4,9 @@ A job is a small, picklable description; the worker process builds its own simul
 feature extractor from the config nodes through the registry (so plugins are imported in
 the worker, never pickled), writes its block of the dataset's zarr store itself
 (:func:`affexp.data.blocks.write_block`) and sends back only a summary. That keeps
-inter-process traffic to a few kilobytes per chunk whatever the feature size; with Ray on
-several machines, ``out_dir`` must be on storage they share (or the driver writes the
-:class:`~affexp.data.blocks.BlockData` the workers return).
+inter-process traffic to a few kilobytes per chunk whatever the feature size. A worker on
+another machine (the Ray backend) does not see ``out_dir``: :func:`ship_chunk` returns the
+block encoded as its files, and the driver writes them (:func:`land_chunk`).
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from affexp.collection.interaction import Timings, build_setting, extract, inter
 from affexp.collection.sampler import SamplerConfig, build_sampler
 from affexp.data import arrays
 from affexp.data.blocks import BlockData, instance_slots, read_block_record, write_block
+from affexp.data.packed import PackedBlock, pack_block, unpack_block
 from affexp.data.records import FEATURE_DTYPE, as_features, effect_of, ranges_from_codes
 from affexp.types import Observation
 
@@ -89,6 +90,26 @@ def _fitted_extractor(cfg: Mapping[str, Any], first_obs: Any) -> Any:
 
 def run_chunk(job: ChunkJob) -> ChunkResult:
     """Simulate, perceive, extract and store one block (its record written last)."""
+    return _run_chunk(job, pack=False)[0]
+
+
+def ship_chunk(job: ChunkJob) -> tuple[ChunkResult, PackedBlock | None]:
+    """:func:`run_chunk` for a worker that does not see the store (another machine of a Ray
+    cluster): the block comes back encoded, for the driver to write (:func:`land_chunk`)."""
+    return _run_chunk(job, pack=True)
+
+
+def land_chunk(job: ChunkJob, shipped: tuple[ChunkResult, PackedBlock | None]) -> ChunkResult:
+    """Write a shipped block into the store under ``job.out_dir`` (on the driver)."""
+    result, packed = shipped
+    if packed is not None:
+        t = time.perf_counter()
+        unpack_block(Path(job.out_dir), packed)
+        result.timings.storage += time.perf_counter() - t
+    return result
+
+
+def _run_chunk(job: ChunkJob, pack: bool) -> tuple[ChunkResult, PackedBlock | None]:
     start, cpu = time.perf_counter(), time.process_time()
     result = ChunkResult(job.first, job.count, pid=os.getpid())
     sampler = build_sampler(job.sampler)
@@ -97,7 +118,7 @@ def run_chunk(job: ChunkJob) -> ChunkResult:
         if job.physics_only:
             _physics_only(sim, sampler, job, result)
             result.seconds, result.cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
-            return result
+            return result, None
         actions = tuple(sim.actions)
         settings = [interact(sim, sampler, job.seed, i, actions, result.timings)
                     for i in range(job.first, job.first + job.count)]
@@ -110,9 +131,12 @@ def run_chunk(job: ChunkJob) -> ChunkResult:
     t = time.perf_counter()
     layout = extractor.layout_
     data = BlockData.from_records(job.first, records, actions, layout.fingerprint)
-    write_block(Path(job.out_dir), data, n_settings=job.n_settings, block_settings=job.block_settings,
-                actions=actions, layout=layout.to_dict(), layout_fingerprint=layout.fingerprint,
-                raw_key=job.raw_key, feat_key=job.feat_key)
+    where = {"n_settings": job.n_settings, "block_settings": job.block_settings, "actions": actions,
+             "layout": layout.to_dict(), "layout_fingerprint": layout.fingerprint, "raw_key": job.raw_key,
+             "feat_key": job.feat_key}
+    packed = pack_block(data, **where) if pack else None
+    if not pack:
+        write_block(Path(job.out_dir), data, **where)
     result.timings.storage += time.perf_counter() - t
     for r in records:
         result.resamples += r.resamples
@@ -121,7 +145,7 @@ def run_chunk(job: ChunkJob) -> ChunkResult:
         for d in r.dropped:
             result.dropped[d["action"]] = result.dropped.get(d["action"], 0) + 1
     result.seconds, result.cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
-    return result
+    return result, packed
 
 
 def _physics_only(sim: Any, sampler: SamplerConfig, job: ChunkJob, result: ChunkResult) -> None:

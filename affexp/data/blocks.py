@@ -169,6 +169,17 @@ def _file_facts(root: Path, keys: Sequence[str]) -> dict[str, dict[str, int]]:
     return out
 
 
+def block_spec(data: BlockData, *, n_settings: int, block_settings: int, actions: Sequence[str],
+               layout: Mapping[str, Any], layout_fingerprint: str, raw_key: str, feat_key: str) -> arrays.StoreSpec:
+    """The spec of the store ``data`` belongs in (checked against the store when written)."""
+    if data.first % block_settings or (data.count != block_settings and data.first + data.count != n_settings):
+        raise ConfigError(f"block at setting {data.first} with {data.count} settings does not match the store's "
+                          f"blocks of {block_settings}")
+    attrs = {"format": FORMAT, "raw_key": raw_key, "feat_key": feat_key, "layout_fingerprint": layout_fingerprint,
+             "layout": dict(layout)}
+    return data.spec(n_settings, block_settings, actions, attrs)
+
+
 def write_block(root: Path, data: BlockData, *, n_settings: int, block_settings: int, actions: Sequence[str],
                 layout: Mapping[str, Any], layout_fingerprint: str, raw_key: str, feat_key: str,
                 raw_from: Path | None = None) -> dict[str, Any]:
@@ -176,12 +187,8 @@ def write_block(root: Path, data: BlockData, *, n_settings: int, block_settings:
     its block record; returns the record. With ``raw_from``, the raw arrays are not in
     ``data`` but hard-linked from the same block of the dataset there (re-extraction)."""
     root = Path(root)
-    if data.first % block_settings or (data.count != block_settings and data.first + data.count != n_settings):
-        raise ConfigError(f"block at setting {data.first} with {data.count} settings does not match the store's "
-                          f"blocks of {block_settings}")
-    attrs = {"format": FORMAT, "raw_key": raw_key, "feat_key": feat_key, "layout_fingerprint": layout_fingerprint,
-             "layout": dict(layout)}
-    spec = data.spec(n_settings, block_settings, actions, attrs)
+    spec = block_spec(data, n_settings=n_settings, block_settings=block_settings, actions=actions, layout=layout,
+                      layout_fingerprint=layout_fingerprint, raw_key=raw_key, feat_key=feat_key)
     if raw_from is not None:
         spec = _with_source_raw(spec, raw_from)
     group = arrays.ensure(root, spec, data.rays if raw_from is None else arrays.read_rays(raw_from))

@@ -24,7 +24,10 @@ from affexp.collection.config import (
 )
 from affexp.collection.interaction import Timings
 from affexp.collection.replay import record_interactions
-from affexp.collection.worker import ChunkJob, ChunkResult, ReextractJob, run_chunk, run_reextract
+from affexp.collection.worker import (
+    ChunkJob, ChunkResult, ReextractJob, land_chunk, run_chunk, run_reextract, ship_chunk,
+)
+from affexp.cluster import ClusterLost
 from affexp.data import arrays
 from affexp.data.blocks import block_path, check_block
 from affexp.data.dataset import Dataset
@@ -85,16 +88,22 @@ def _plan(out_dir: Path, settings: int, chunk_size: int) -> tuple[list[tuple[int
 
 
 def _run(fn: Any, jobs: Sequence[Any], cfg: CollectConfig, total: int, initial: int, progress: bool,
-         desc: str) -> tuple[list[ChunkResult], float]:
-    """Run the chunk jobs; with ``progress``, a bar on a terminal or a log line every 10 s."""
+         desc: str, land: Any = None) -> tuple[list[ChunkResult], float]:
+    """Run the chunk jobs; with ``progress``, a bar on a terminal or a log line every 10 s.
+    ``land`` writes what a Ray worker sends back (see :func:`run_jobs`)."""
     results: list[ChunkResult] = []
     start = time.perf_counter()
     bar = Progress(desc, total, "instances", initial=initial) if progress else contextlib.nullcontext()
-    with bar:
-        for res in run_jobs(fn, jobs, backend=cfg.backend, workers=cfg.workers, ray_address=cfg.ray_address):
-            results.append(res)
-            if progress:
-                bar.update(sum(res.instances.values()) + sum(res.dropped.values()))
+    try:
+        with bar:
+            for res in run_jobs(fn, jobs, backend=cfg.backend, workers=cfg.workers, ray_address=cfg.ray_address,
+                                land=land):
+                results.append(res)
+                if progress:
+                    bar.update(sum(res.instances.values()) + sum(res.dropped.values()))
+    except ClusterLost as exc:
+        raise ClusterLost(f"{exc}; {len(results)} of the {len(jobs)} blocks to do were written and are kept: "
+                           f"run the same job again to collect the other {len(jobs) - len(results)}") from None
     return results, time.perf_counter() - start
 
 
@@ -145,7 +154,9 @@ def collect(settings: Mapping[str, Any], simulator_cfg: Mapping[str, Any], featu
         jobs = [ChunkJob(str(out_dir), f, c, cfg.settings, block, parts["seed"], simulator_cfg, features_cfg,
                          cfg.sampler, rkey, fkey) for f, c in todo]
         total = cfg.settings * len(_actions_of(simulator_cfg))
-        results, seconds = _run(run_chunk, jobs, cfg, total, done, progress, "collect")
+        # Ray workers may be on machines without this directory: they send their blocks back.
+        fn, land = (ship_chunk, land_chunk) if cfg.backend == "ray" else (run_chunk, None)
+        results, seconds = _run(fn, jobs, cfg, total, done, progress, "collect", land)
         t = time.perf_counter()
         finalize(out_dir, plan, {"seed": parts["seed"], "config": parts})
         dataset = Dataset.load(out_dir)

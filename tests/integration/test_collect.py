@@ -118,7 +118,7 @@ def test_ray_backend_gives_the_same_dataset(reference: Dataset, tmp_path: Path) 
 
 def test_ray_backend_without_ray_says_what_to_install(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "ray", None)  # makes `import ray` fail
-    with pytest.raises(MissingExtraError, match=r"pip install affexp\[ray\]"):
+    with pytest.raises(MissingExtraError, match=r"pip install 'affexp\[ray\]'"):
         run(tmp_path / "d", collect_cfg(backend="ray", workers=2))
 
 
