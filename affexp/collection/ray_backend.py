@@ -81,7 +81,9 @@ def run_on_ray(fn: Callable[[J], Any], jobs: Sequence[J], workers: int, address:
                 nodes.add(node)
                 yield result
         finally:
-            for ref in pending:  # a job stopped early (an error, or the caller) leaves no work behind
+            # A job stopped early (an error, or the caller) leaves no work behind - unless the
+            # cluster is gone, where cancelling would only make a Ray Client try to reconnect.
+            for ref in pending if watch_alive(watch) else ():
                 try:
                     ray.cancel(ref, force=True)
                 except Exception:  # noqa: BLE001 - the cluster may be gone already

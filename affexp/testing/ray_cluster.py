@@ -155,6 +155,8 @@ class LocalRayCluster:
         log = self.root / f"{name}.log"
         env = {**os.environ, **NODE_ENV, **self.env}
         env.pop("RAY_ADDRESS", None)
+        if self.python != sys.executable:  # an environment of its own: nothing of the caller's paths
+            env.pop("PYTHONPATH", None)
         cmd = [self.python, "-m", "ray.scripts.scripts", "start", "--block", f"--num-cpus={num_cpus}",
                f"--object-store-memory={OBJECT_STORE_BYTES}", f"--temp-dir={self.temp_dir}",
                "--disable-usage-stats", *args]
@@ -173,13 +175,17 @@ class LocalRayCluster:
         return node
 
     def start_head(self, num_cpus: int = 1, timeout: float = 120.0) -> RayNode:
-        self.port, self.client_port = free_port(), free_port()
+        self.port, self.client_port, agent_port = free_port(), free_port(), free_port()
         args = ["--head", "--node-ip-address=127.0.0.1", f"--port={self.port}",
                 f"--ray-client-server-port={self.client_port}", "--include-dashboard=false",
-                f"--dashboard-port={free_port()}", f"--dashboard-agent-listen-port={free_port()}"]
+                f"--dashboard-port={free_port()}", f"--dashboard-agent-listen-port={free_port()}",
+                f"--runtime-env-agent-port={agent_port}"]
         node = self._start("head", args, num_cpus, True, timeout)
         deadline = time.monotonic() + timeout
-        while not _listening(self.client_port):  # the client server comes up last
+        # The Ray Client server comes up last, and it can only serve a client (ray://) once
+        # the runtime-env agent answers: before that, a client gets "Starting Ray client
+        # server failed".
+        while not (_listening(self.client_port) and _listening(agent_port)):
             if time.monotonic() > deadline:
                 raise RuntimeError("the Ray client server of the head did not start")
             time.sleep(0.2)
@@ -188,7 +194,8 @@ class LocalRayCluster:
     def add_node(self, num_cpus: int = 1, timeout: float = 120.0) -> RayNode:
         if not self.port:
             raise RuntimeError("start_head() first")
-        args = [f"--address={self.address}", f"--dashboard-agent-listen-port={free_port()}"]
+        args = [f"--address={self.address}", f"--dashboard-agent-listen-port={free_port()}",
+                f"--runtime-env-agent-port={free_port()}"]
         return self._start(f"node{len(self.nodes)}", args, num_cpus, False, timeout)
 
     def kill(self, node: RayNode, sig: int = signal.SIGKILL, grace: float = 5.0) -> None:
