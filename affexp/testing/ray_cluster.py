@@ -21,6 +21,7 @@ from the job's checkout (:func:`wheel_environment` makes one)::
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import socket
@@ -48,10 +49,17 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _listening(port: int) -> bool:
+def _listening(port: int, host: str = "127.0.0.1") -> bool:
     with socket.socket() as s:
         s.settimeout(0.5)
-        return s.connect_ex(("127.0.0.1", port)) == 0
+        return s.connect_ex((host, port)) == 0
+
+
+def _node_ip(log: Path) -> str:
+    """The address Ray chose for a node (``Local node IP`` in its ``ray start`` output)."""
+    text = re.sub(r"\x1b\[[0-9;]*m", "", log.read_text(errors="replace"))
+    found = re.search(r"Local node IP: (\S+)", text)
+    return found.group(1) if found else "127.0.0.1"
 
 
 @dataclass
@@ -185,7 +193,8 @@ class LocalRayCluster:
         # The Ray Client server comes up last, and it can only serve a client (ray://) once
         # the runtime-env agent answers: before that, a client gets "Starting Ray client
         # server failed".
-        while not (_listening(self.client_port) and _listening(agent_port)):
+        ip = _node_ip(node.log)  # where the agent listens: the node's address, not 127.0.0.1
+        while not (_listening(self.client_port) and _listening(agent_port, ip)):
             if time.monotonic() > deadline:
                 raise RuntimeError("the Ray client server of the head did not start")
             time.sleep(0.2)

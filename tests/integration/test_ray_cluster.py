@@ -1,0 +1,181 @@
+"""affexp on a real Ray cluster: two nodes started with ``ray start`` on this machine.
+
+The job joins the cluster the ways a user does (``RAY_ADDRESS``, ``ray://`` through
+``collect.ray_address``, ``hydra.launcher.address``), gives joblib's dataset hash, survives
+losing a worker node mid-collection (Ray redoes the lost chunks on the node left), stops
+with one line when the whole cluster goes and resumes from the blocks it kept; a two-job
+sweep runs as Ray tasks on both nodes, recorded as child runs of one MLflow parent.
+
+The nodes are stopped by their process ids when the module ends, whatever happened; the
+last test checks that none of their processes is left.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from mlflow.tracking import MlflowClient
+
+pytest.importorskip("ray")
+
+from affexp.testing.ray_cluster import LocalRayCluster  # noqa: E402
+
+pytestmark = [pytest.mark.ray, pytest.mark.slow]
+
+AFFEXP = Path(sys.executable).with_name("affexp")
+#: 12 chunks of 2 settings: long enough to lose a node while chunks are in flight.
+COLLECT = ["debug=kinematic", "stages=[collect]", "recording.enabled=false", "collect.settings=24",
+           "collect.chunk_size=2", "collect.workers=2"]
+
+
+def _env(root: Path, **extra: str) -> dict[str, str]:
+    env = {**os.environ, "AFFEXP_CACHE": str(root / "cache"), **extra}
+    for key in ("MLFLOW_TRACKING_URI", *(() if "RAY_ADDRESS" in extra else ("RAY_ADDRESS",))):
+        env.pop(key, None)
+    return env
+
+
+def _affexp(root: Path, args: list[str], env: dict[str, str], timeout: float = 300) -> subprocess.CompletedProcess[str]:
+    root.mkdir(parents=True, exist_ok=True)
+    return subprocess.run([str(AFFEXP), *args], cwd=root, capture_output=True, text=True, env=env, timeout=timeout)
+
+
+def _hash(stdout: str) -> str:
+    found = re.search(r"^dataset\s+([0-9a-f]{64})\s", stdout, re.M)
+    assert found, stdout[-2000:]
+    return found.group(1)
+
+
+def _blocks(root: Path) -> list[Path]:
+    return sorted((root / "cache" / "collect").glob("*/blocks/block-*.json"))
+
+
+class Driver:
+    """An affexp job run in the background, stopped by its id if the test ends first."""
+
+    def __init__(self, root: Path, args: list[str], env: dict[str, str]) -> None:
+        root.mkdir(parents=True, exist_ok=True)
+        self.proc = subprocess.Popen([str(AFFEXP), *args], cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                     text=True, env=env)
+
+    def wait_until(self, condition, what: str, timeout: float = 120) -> None:  # noqa: ANN001
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if self.proc.poll() is not None:
+                out, err = self.proc.communicate()
+                pytest.fail(f"the job ended before {what}:\n{out[-1500:]}\n{err[-1500:]}")
+            if time.monotonic() > deadline:
+                pytest.fail(f"timed out waiting for {what}")
+            time.sleep(0.05)
+
+    def finish(self, timeout: float = 180) -> tuple[int, str, str]:
+        out, err = self.proc.communicate(timeout=timeout)
+        return self.proc.returncode, out, err
+
+    def __enter__(self) -> "Driver":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.communicate()
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LocalRayCluster]:
+    with LocalRayCluster(tmp_path_factory.mktemp("ray") / "cluster") as c:
+        c.start_head(num_cpus=1)
+        c.add_node(num_cpus=1)
+        yield c
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> str:
+    """The dataset hash of the same collection with joblib on this machine."""
+    root = tmp_path_factory.mktemp("joblib")
+    out = _affexp(root, [*COLLECT, "collect.backend=joblib"], _env(root))
+    assert out.returncode == 0, out.stderr[-3000:]
+    return _hash(out.stdout)
+
+
+def test_a_lost_worker_node_s_chunks_are_redone_on_the_node_left(cluster: LocalRayCluster, reference: str,
+                                                                tmp_path: Path) -> None:
+    # Joined through Ray's own convention, RAY_ADDRESS (collect.ray_address left null).
+    worker = cluster.nodes[1]
+    with Driver(tmp_path, [*COLLECT, "collect.backend=ray"], _env(tmp_path, RAY_ADDRESS=cluster.address)) as job:
+        job.wait_until(lambda: worker.task_pids("affexp.ship_chunk"), "a chunk running on the second node")
+        assert len(_blocks(tmp_path)) < 12
+        cluster.kill(worker)  # every process of the node at once, as a machine that loses power
+        code, out, err = job.finish()
+    assert code == 0, err[-3000:]
+    assert "joined the Ray cluster at " + cluster.address + " (2 nodes, 2 CPUs)" in err
+    assert "12 chunks on 1 Ray node" in err or "12 chunks on 2 Ray nodes" in err
+    assert "Traceback" not in err
+    assert _hash(out) == reference
+    assert len(_blocks(tmp_path)) == 12
+    # The cluster goes on with its head alone; a new node joins for the tests after this one.
+    cluster.add_node(num_cpus=1)
+
+
+def test_a_two_job_sweep_runs_as_ray_tasks_recorded_as_children_of_one_parent(cluster: LocalRayCluster,
+                                                                              tmp_path: Path) -> None:
+    args = ["-m", "debug=kinematic", "stages=[collect,learn]", "recording.enabled=false", "collect.settings=6",
+            "classifier=svm,knn", "hydra/launcher=ray_cluster", f"hydra.launcher.address={cluster.address}",
+            "hydra.launcher.num_cpus=1"]
+    out = _affexp(tmp_path, args, _env(tmp_path))
+    assert out.returncode == 0, out.stderr[-3000:]
+    # One job per node (each has one CPU, each job asks for one): both ran at once.
+    nodes = re.findall(r"hydra/launcher=ray_cluster: job (\d) finished on node ([0-9a-f]+)", out.stderr + out.stdout)
+    assert sorted(j for j, _ in nodes) == ["0", "1"]
+    assert len({n for _, n in nodes}) == 2
+    client = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("affexp").experiment_id])
+    parents = [r for r in runs if r.data.tags.get("sweep") == "parent"]
+    assert len(parents) == 1 and parents[0].info.status == "FINISHED"
+    assert parents[0].data.params["hydra/launcher"] == "ray_cluster"
+    children = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parents[0].info.run_id]
+    assert sorted(c.data.params["classifier.name"] for c in children) == ["knn", "svm"]
+    assert all(c.info.status == "FINISHED" for c in children)
+    assert {c.info.run_name for c in children} == {"classifier=svm", "classifier=knn"}
+    # The two jobs shared one collection through the stage cache.
+    assert len([d for d in (tmp_path / "cache" / "collect").iterdir() if d.is_dir()]) == 1
+
+
+def test_a_lost_cluster_stops_the_job_with_one_line_and_it_resumes(cluster: LocalRayCluster, reference: str,
+                                                                   tmp_path: Path) -> None:
+    # A driver outside the cluster (Ray Client, ray://); Ray's 30 s of reconnect attempts shortened.
+    env = _env(tmp_path, RAY_CLIENT_RECONNECT_GRACE_PERIOD="3")
+    args = [*COLLECT, "collect.backend=ray", f"collect.ray_address={cluster.client_address}"]
+    pids = [pid for node in cluster.nodes for pid in node.pids()]
+    with Driver(tmp_path, args, env) as job:
+        job.wait_until(lambda: len(_blocks(tmp_path)) >= 1, "a first block")
+        for node in list(cluster.nodes):  # the head last: the whole cluster is lost
+            cluster.kill(node)
+        code, out, err = job.finish()
+    cluster.stop()
+    kept = len(_blocks(tmp_path))
+    assert code != 0
+    lines = [line for line in err.strip().splitlines() if line.startswith("affexp: error:")]
+    assert len(lines) == 1, err[-3000:]
+    assert lines[0].startswith(f"affexp: error: lost the Ray cluster at {cluster.client_address}")
+    assert f"{kept} of the 12 blocks to do were written and are kept: run the same job again" in lines[0]
+    assert "Traceback" not in err
+    assert 1 <= kept < 12
+    # Nothing of the cluster is left behind: every process of both nodes has ended.
+    assert not [pid for pid in pids if Path(f"/proc/{pid}").exists()
+                and "Z" not in Path(f"/proc/{pid}/stat").read_text().split(")")[-1][:3]]
+
+    # Later, without the cluster: the same job resumes from the kept blocks.
+    again = _affexp(tmp_path, [*COLLECT, "collect.backend=joblib"], env)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert _hash(again.stdout) == reference
+    client = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
+    run = client.search_runs([client.get_experiment_by_name("affexp").experiment_id], order_by=["start_time DESC"])[0]
+    assert run.data.metrics["collect/resumed_chunks"] == kept
