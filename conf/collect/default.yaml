@@ -24,7 +24,8 @@ chunk_size: 25
 workers: 2
 # joblib (local processes) or ray (a Ray cluster, or a local Ray instance; pip install affexp[ray]).
 backend: joblib
-# ray.init address when backend=ray: null starts a local instance, "auto" joins this machine's cluster.
+# The Ray cluster to join when backend=ray: host:port of its head, "auto" (the cluster this machine
+# belongs to) or ray://host:port (Ray Client); null: $RAY_ADDRESS if set, else a local instance.
 ray_address: null
 # Instances replayed into the job's rerun recording (scan before, motion, scan after).
 record_interactions: 10
