@@ -40,7 +40,7 @@ INSTALL_HINTS: dict[tuple[str, str], str] = {
     ("simulator", "dart"): "the DART simulator is a plugin: pip install 'affexp[dart]'",
     ("hydra/launcher", "joblib"): "launchers are optional extras: pip install 'affexp[joblib]'",
     ("hydra/launcher", "submitit"): "launchers are optional extras: pip install 'affexp[submitit]'",
-    ("hydra/launcher", "ray"): "launchers are optional extras: pip install 'affexp[ray-launcher]'",
+    ("hydra/launcher", "ray"): "affexp's Ray launcher is hydra/launcher=ray_cluster (pip install 'affexp[ray]')",
     ("hydra/sweeper", "optuna"): "the Optuna sweeper is an optional extra: pip install 'affexp[tune]'",
 }
 

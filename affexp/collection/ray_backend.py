@@ -56,7 +56,7 @@ def run_on_ray(fn: Callable[[J], Any], jobs: Sequence[J], workers: int, address:
         queue: deque[J] = deque(jobs)
         pending: dict[Any, J] = {}
         nodes: set[str] = set()
-        driver_s, done_count = 0.0, 0
+        receive_s, land_s, done_count = 0.0, 0.0, 0
         try:
             while queue or pending:
                 while queue and len(pending) < workers:
@@ -75,8 +75,9 @@ def run_on_ray(fn: Callable[[J], Any], jobs: Sequence[J], workers: int, address:
                     node, out = ray.get(ready[0])
                 except (ray.exceptions.RayError, ConnectionError) as exc:
                     raise _failure(ray, exc, watch) from None
+                t_got = time.perf_counter()
                 result = land(job, out) if land is not None else out
-                driver_s += time.perf_counter() - t
+                receive_s, land_s = receive_s + t_got - t, land_s + time.perf_counter() - t_got
                 done_count += 1
                 nodes.add(node)
                 yield result
@@ -90,7 +91,8 @@ def run_on_ray(fn: Callable[[J], Any], jobs: Sequence[J], workers: int, address:
                     pass
         if done_count:
             log.info("collect: %d chunks on %d Ray node%s; the driver spent %.1f ms per chunk receiving and "
-                     "writing", done_count, len(nodes), "" if len(nodes) == 1 else "s", 1e3 * driver_s / done_count)
+                     "%.1f ms writing", done_count, len(nodes), "" if len(nodes) == 1 else "s",
+                     1e3 * receive_s / done_count, 1e3 * land_s / done_count)
 
 
 def _failure(ray: Any, exc: BaseException, watch: Any) -> BaseException:

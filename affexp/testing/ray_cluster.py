@@ -4,14 +4,16 @@
 ``ray start --address <head>`` per extra node - on 127.0.0.1, each node with a few CPUs,
 its own free ports and a temporary directory of its own, so it never meets another Ray
 instance on the machine. It never runs ``ray stop`` (which stops every Ray instance of the
-user): each node is stopped by the ids of the processes of its own session. A node can be killed mid-work (:meth:`LocalRayCluster.kill`) to see
-what a job does when a machine of a real cluster is lost.
+user): each node is stopped by the ids of the processes of its own session, and a node whose
+starter dies (a killed test run) stops itself. A node can be killed mid-work
+(:meth:`LocalRayCluster.kill`) to see what a job does when a machine of a real cluster is lost.
+(Ray may still give the nodes the machine's address rather than 127.0.0.1; they are on this
+machine either way.)
 
-``python`` chooses the interpreter the nodes (and so their workers) run: pass the one of
-an environment where affexp is installed from a wheel to check that workers need nothing
-from the job's checkout (:func:`wheel_environment` makes one)::
+``python`` chooses the interpreter the nodes (and so their workers) run (another
+environment's, to try workers installed differently from the driver)::
 
-    with LocalRayCluster(tmp_path, python=wheel_environment(tmp_path)) as cluster:
+    with LocalRayCluster(tmp_path) as cluster:
         cluster.start_head(num_cpus=1)
         cluster.add_node(num_cpus=1)
         ... collect.ray_address=cluster.address ...
@@ -27,9 +29,7 @@ import signal
 import socket
 import subprocess
 import sys
-import sysconfig
 import time
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -237,30 +237,3 @@ def _signal(pids: list[int], sig: int) -> None:
             os.kill(pid, sig)
         except (ProcessLookupError, PermissionError):
             pass
-
-
-def wheel_environment(root: Path, *sources: Path) -> str:
-    """A Python that imports affexp (and ``sources``, other distributions) from freshly built
-    wheels, with the other packages of this environment and nothing of the checkout.
-
-    A venv whose only path entries are the wheels' install folder and this environment's
-    site-packages, added as plain paths: the ``.pth`` files of editable installs there are
-    not processed, so the source tree is not importable. Returns its interpreter."""
-    root = Path(root)
-    checkout = Path(__file__).resolve().parents[2]
-    wheels, site = root / "wheels", root / "site"
-    for src in (checkout, *sources):
-        subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(wheels), str(src)],
-                       check=True, capture_output=True, timeout=900)
-    for wheel in wheels.glob("*.whl"):
-        with zipfile.ZipFile(wheel) as zf:  # pure-Python wheels: unpacking them is installing them
-            zf.extractall(site)
-    env = root / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env)], check=True, capture_output=True,
-                   timeout=300)
-    python = env / "bin" / "python"
-    env_site = subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                              check=True, capture_output=True, text=True).stdout.strip()
-    ours = sysconfig.get_paths()["purelib"]
-    Path(env_site, "_affexp_wheels.pth").write_text(f"{site}\n{ours}\n")
-    return str(python)

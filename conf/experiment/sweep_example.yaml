@@ -4,8 +4,8 @@
 # same stage-cache key), so only learning and planning are repeated. Run it with
 #   affexp -m experiment=sweep_example
 # and compare the child runs side by side under the sweep's parent run in the MLflow UI.
-# On a cluster swap the launcher: hydra/launcher=submitit_slurm (pip install 'affexp[submitit]')
-# or hydra/launcher=ray (pip install 'affexp[ray-launcher]'); see the README's "Sweeps" section.
+# On a cluster swap the launcher: hydra/launcher=slurm (pip install 'affexp[submitit]') or
+# hydra/launcher=ray_cluster (pip install 'affexp[ray]'); see the README's "On several machines".
 defaults:
   - override /hydra/launcher: joblib
 

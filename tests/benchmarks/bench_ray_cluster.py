@@ -9,7 +9,8 @@ the same dataset (the kinematic world with the default 180 x 180 scanner and 30 
 35 103 features, so that the data path is what is measured) four ways: joblib with 1 and 2
 workers, Ray on the head alone (1 worker) and on both nodes (2 workers). Each collection
 runs in a process of its own (the driver), into a fresh directory; the best of
-``--repeats`` runs is reported, the first Ray run being the one whose workers start cold.
+``--repeats`` runs is reported (every run is a new driver, so Ray starts its workers
+afresh each time, as loky does: start-up is part of every figure).
 
 Printed per way: instances per second, the ratio to joblib with as many workers, the
 driver's time per chunk (receiving a block from a Ray worker and writing it into the store,
@@ -57,7 +58,7 @@ def _collect_once(backend: str, workers: int, address: str | None, settings: int
     class Grab(logging.Handler):
         def emit(self, record: logging.LogRecord) -> None:
             if "per chunk receiving" in record.msg:
-                per_chunk.append(float(record.args[-1]))
+                per_chunk.append((float(record.args[-2]), float(record.args[-1])))
 
     logging.getLogger("affexp.collection.ray_backend").addHandler(Grab())
     logging.getLogger("affexp.collection.ray_backend").setLevel(logging.INFO)
@@ -140,36 +141,34 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="affexp-bench-ray-") as tmp:
         scratch = Path(tmp)
 
-        def best(backend: str, workers: int, address: str | None, cluster: Any) -> tuple[dict, dict]:
+        def best(backend: str, workers: int, address: str | None, cluster: Any) -> dict:
             runs = [run_way(backend, workers, address, args, scratch, cluster) for _ in range(args.repeats)]
-            return min(runs, key=lambda r: r["seconds"]), runs[0]
+            return min(runs, key=lambda r: r["seconds"])
 
         for workers in (1, 2):
-            rows.append((f"joblib, {workers} worker{'s' * (workers > 1)}", best("joblib", workers, None, None)[0],
+            rows.append((f"joblib, {workers} worker{'s' * (workers > 1)}", best("joblib", workers, None, None),
                          workers))
         with LocalRayCluster(scratch / "cluster") as cluster:
             cluster.start_head(num_cpus=1)
-            one, cold = best("ray", 1, cluster.address, cluster)
+            one = best("ray", 1, cluster.address, cluster)
             rows.append(("ray, 1 node (1 CPU), 1 worker", one, 1))
             cluster.add_node(num_cpus=1)
-            two, cold2 = best("ray", 2, cluster.address, cluster)
+            two = best("ray", 2, cluster.address, cluster)
             rows.append(("ray, 2 nodes (1 CPU each), 2 workers", two, 2))
     print("load after: ", subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
     hashes = {r["hash"] for _, r, _ in rows}
     print(f"\n{args.settings} settings in chunks of {args.chunk} (kinematic world, 180 x 180 rays, 35 103 features); "
           f"best of {args.repeats}; one dataset hash for all ways: {len(hashes) == 1}")
     joblib = {w: r for name, r, w in rows if name.startswith("joblib")}
-    header = f"{'way':38} {'inst/s':>7} {'vs joblib':>9} {'driver ms/chunk':>15} {'block MB':>8} " \
+    header = f"{'way':38} {'inst/s':>7} {'vs joblib':>9} {'driver ms/chunk (get + write)':>29} {'block MB':>8} " \
              f"{'driver RSS MB':>13} {'total RSS MB':>12} {'disk MB':>7}"
     print(header)
     for name, r, w in rows:
         rate = r["instances"] / r["seconds"]
         ratio = rate / (joblib[w]["instances"] / joblib[w]["seconds"])
-        ms = f"{r['driver_ms_per_chunk']:.1f}" if r["driver_ms_per_chunk"] is not None else "-"
-        print(f"{name:38} {rate:7.1f} {ratio:9.2f} {ms:>15} {r['block_mb']:8.2f} {r['driver_rss_mb']:13.0f} "
+        ms = "{:.0f} + {:.0f}".format(*r["driver_ms_per_chunk"]) if r["driver_ms_per_chunk"] else "-"
+        print(f"{name:38} {rate:7.1f} {ratio:9.2f} {ms:>29} {r['block_mb']:8.2f} {r['driver_rss_mb']:13.0f} "
               f"{r['total_rss_mb']:12.0f} {r['disk_mb']:7.1f}")
-    print(f"first (cold) Ray run: 1 node {cold['instances'] / cold['seconds']:.1f} inst/s, "
-          f"2 nodes {cold2['instances'] / cold2['seconds']:.1f} inst/s")
 
 
 if __name__ == "__main__":
