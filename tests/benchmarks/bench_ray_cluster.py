@@ -18,6 +18,15 @@ from the backend's own log line), the block size shipped, peak RSS of the driver
 everything the way runs (driver + loky workers, or driver + every process of the Ray
 nodes: raylets, GCS, agents, workers), and the dataset's disk use. The load average
 (``uptime``) is printed before and after: the machine is shared.
+
+Measured on this 2-core machine (load average 5-8 from other sessions, so ratios are rough),
+``--settings 200 --chunk 20``: joblib 50.9 inst/s with 1 worker, 44.9 with 2; Ray 64.7 on
+1 node, 68.3 on 2 nodes (1.27x and 1.52x joblib with as many workers: the Ray worker computes
+while the driver writes, where joblib's single worker does both); the driver spends 5-17 ms
+receiving and 31-38 ms writing each ~1.9 MB block, so it keeps up with about 25 busy workers
+of the kinematic world (1.5 s of work per chunk) and far more of DART's; peak RSS 177 MB for
+the driver, 1.4 GB (1 node) and 2.3 GB (2 nodes) with every process of the Ray nodes; 19.9 MB
+on disk either way, one dataset hash for all four.
 """
 
 from __future__ import annotations

@@ -156,7 +156,7 @@ def test_a_lost_cluster_stops_the_job_with_one_line_and_it_resumes(cluster: Loca
     pids = [pid for node in cluster.nodes for pid in node.pids()]
     with Driver(tmp_path, args, env) as job:
         job.wait_until(lambda: len(_blocks(tmp_path)) >= 1, "a first block")
-        for node in list(cluster.nodes):  # the head last: the whole cluster is lost
+        for node in list(cluster.nodes):  # the head first: the whole cluster is lost at once
             cluster.kill(node)
         code, out, err = job.finish()
     cluster.stop()
