@@ -228,6 +228,10 @@ class LocalRayCluster:
         for node in reversed(self.nodes):
             self.kill(node, signal.SIGTERM)
         self.nodes.clear()
+        logs = self.temp_dir / "session_latest" / "logs"
+        if logs.is_dir():  # kept beside the nodes' own output, for a failed test to be read
+            shutil.copytree(logs, self.root / "ray-logs", dirs_exist_ok=True, ignore_dangling_symlinks=True,
+                            ignore=shutil.ignore_patterns("*.sock", "events"))
         shutil.rmtree(self.temp_dir, ignore_errors=True)
 
 

@@ -88,6 +88,24 @@ class Driver:
             self.proc.communicate()
 
 
+def _client_job(root: Path, args: list[str], env: dict[str, str]) -> Driver:
+    """A job joining through Ray Client, running once it wrote a first block; started once
+    more if the head's Ray Client server failed to
+    start the job's own server process ("Starting Ray client server failed"), which Ray 2.61
+    does now and then on a loaded machine (logs in the cluster's ray-logs/)."""
+    for attempt in range(2):
+        job = Driver(root, args, env)
+        deadline = time.monotonic() + 120
+        while job.proc.poll() is None and not _blocks(root) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if job.proc.poll() is None or attempt:
+            return job
+        out, err = job.proc.communicate()
+        if "Starting Ray client server failed" not in err:
+            pytest.fail(f"the job ended before collecting:\n{out[-1500:]}\n{err[-1500:]}")
+    raise AssertionError("unreachable")
+
+
 @pytest.fixture(scope="module")
 def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LocalRayCluster]:
     with LocalRayCluster(tmp_path_factory.mktemp("ray") / "cluster") as c:
@@ -154,7 +172,7 @@ def test_a_lost_cluster_stops_the_job_with_one_line_and_it_resumes(cluster: Loca
     env = _env(tmp_path, RAY_CLIENT_RECONNECT_GRACE_PERIOD="3")
     args = [*COLLECT, "collect.backend=ray", f"collect.ray_address={cluster.client_address}"]
     pids = [pid for node in cluster.nodes for pid in node.pids()]
-    with Driver(tmp_path, args, env) as job:
+    with _client_job(tmp_path, args, env) as job:
         job.wait_until(lambda: len(_blocks(tmp_path)) >= 1, "a first block")
         for node in list(cluster.nodes):  # the head first: the whole cluster is lost at once
             cluster.kill(node)
