@@ -18,7 +18,8 @@ def test_the_wheel_works_without_the_source_tree(tmp_path):
     wheel = next(tmp_path.glob("affexp-*.whl"))
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {"affexp/conf/config.yaml", "affexp/conf/goal/stack.yaml", "affexp/scenarios/sample_plans.yaml",
-            "hydra_plugins/affexp_searchpath/affexp_searchpath.py"} <= names
+            "hydra_plugins/affexp_searchpath/affexp_searchpath.py",
+            "hydra_plugins/affexp_ray_launcher/ray_cluster_launcher.py"} <= names
     assert "hydra_plugins/__init__.py" not in names  # a namespace package, or other Hydra plugins break
 
     site = tmp_path / "site"
