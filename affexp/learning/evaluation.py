@@ -16,15 +16,37 @@ from typing import Any
 
 import numpy as np
 from sklearn.model_selection import StratifiedKFold
+from sklearn.pipeline import Pipeline
+from sklearn.utils.validation import has_fit_parameter
 
 from affexp.learning.classifiers import ConstantClassifier
 
 
-def fit_or_constant(make: Callable[[], Any], X: np.ndarray, y: np.ndarray) -> Any:
-    """``make().fit(X, y)``, or a :class:`ConstantClassifier` when ``y`` has one class."""
+def balanced_weights(y: np.ndarray) -> np.ndarray:
+    """Per-instance weights ``n / (K * n_class)``: every class weighs as much in total
+    (scikit-learn's ``class_weight="balanced"``, as sample weights)."""
+    _, inverse, counts = np.unique(y, return_inverse=True, return_counts=True)
+    return (len(y) / (len(counts) * counts))[inverse]
+
+
+def _weighted_fit(est: Any, X: np.ndarray, y: np.ndarray, class_weight: str | None) -> Any:
+    """``est.fit(X, y)`` with balanced sample weights when asked and the estimator (or a
+    pipeline's final step) takes them; estimators that cannot weigh (k-NN) fit unweighted."""
+    if class_weight is None:
+        return est.fit(X, y)
+    final_name, final = (est.steps[-1] if isinstance(est, Pipeline) else (None, est))
+    if not has_fit_parameter(final, "sample_weight"):
+        return est.fit(X, y)
+    key = "sample_weight" if final_name is None else f"{final_name}__sample_weight"
+    return est.fit(X, y, **{key: balanced_weights(y)})
+
+
+def fit_or_constant(make: Callable[[], Any], X: np.ndarray, y: np.ndarray, class_weight: str | None = None) -> Any:
+    """``make().fit(X, y)``, or a :class:`ConstantClassifier` when ``y`` has one class.
+    ``class_weight="balanced"`` weighs every effect class equally (``learn.class_weight``)."""
     if len(np.unique(y)) < 2:
         return ConstantClassifier().fit(X, y)
-    return make().fit(X, y)
+    return _weighted_fit(make(), X, y, class_weight)
 
 
 def stratified_holdout(y: np.ndarray, fraction: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -40,7 +62,7 @@ def stratified_holdout(y: np.ndarray, fraction: float, rng: np.random.Generator)
 
 
 def held_out_scores(make: Callable[[], Any], X: np.ndarray, y: np.ndarray, n_classes: int, *,
-                    holdout: float, cv_folds: int, seed: int) -> dict[str, Any]:
+                    holdout: float, cv_folds: int, seed: int, class_weight: str | None = None) -> dict[str, Any]:
     """Accuracy and confusion matrix (rows: true id, columns: predicted id) on held-out rows.
 
     With ``cv_folds >= 2`` the predictions of every fold are pooled; else a
@@ -61,7 +83,7 @@ def held_out_scores(make: Callable[[], Any], X: np.ndarray, y: np.ndarray, n_cla
     else:
         splits, method = [], "none"
     for train, test in splits:
-        model = fit_or_constant(make, X[train], y[train])
+        model = fit_or_constant(make, X[train], y[train], class_weight)
         truth.append(y[test])
         pred.append(np.asarray(model.predict(X[test])).astype(np.int64))
     if not truth:

@@ -137,9 +137,9 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
         return build_classifier(classifier, clf_seed)
 
     scores = held_out_scores(make, x, labels, k, holdout=settings.holdout, cv_folds=settings.cv_folds,
-                             seed=_seed(seed, action, 2))
+                             seed=_seed(seed, action, 2), class_weight=settings.class_weight)
     lap("evaluation")
-    model_clf = fit_or_constant(make, x, labels)
+    model_clf = fit_or_constant(make, x, labels, settings.class_weight)
     lap("classifier")
     kept = means if settings.prototype == "mean" else medoids
     predictor = build_effect_predictor(effect_predictor)

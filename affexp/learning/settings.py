@@ -38,6 +38,7 @@ class LearnSettings:
     min_class_size: int = 0
     instances_per_class: int | None = None
     prototype: str = "mean"
+    class_weight: str | None = None
     relieff: ReliefSettings = field(default_factory=ReliefSettings)
     holdout: float = 0.25
     cv_folds: int = 0
@@ -80,6 +81,7 @@ class LearnSettings:
             min_class_size=int(d.get("min_class_size", 0)),
             instances_per_class=None if d.get("instances_per_class") is None else int(d["instances_per_class"]),
             prototype=str(d.get("prototype", "mean")),
+            class_weight=None if d.get("class_weight") is None else str(d["class_weight"]),
             relieff=ReliefSettings(**{k: int(v) for k, v in rel.items()}),
             holdout=float(d.get("holdout", 0.25)),
             cv_folds=int(d.get("cv_folds", 0)),
@@ -102,6 +104,8 @@ class LearnSettings:
             raise ConfigError(f"learn.instances_per_class is null or an integer >= 1, got {self.instances_per_class}")
         if self.min_class_size < 0:
             raise ConfigError(f"learn.min_class_size must be >= 0, got {self.min_class_size}")
+        if self.class_weight not in (None, "balanced"):
+            raise ConfigError(f"learn.class_weight must be null or balanced, got {self.class_weight!r}")
         if self.prototype not in PROTOTYPES:
             raise ConfigError(f"learn.prototype must be one of {list(PROTOTYPES)}, got {self.prototype!r}")
         r = self.relieff

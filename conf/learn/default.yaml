@@ -31,6 +31,13 @@ min_class_size: 0
 # classes the classifier can learn, not into 19 of half a dozen members each (null: the
 # clusterer's own n_clusters, the thesis' k = 20 for every action).
 instances_per_class: null
+# Not in the thesis: "balanced" weighs every effect class equally when the classifier is
+# fitted (sample weights n / (K n_class), for classifiers that take them; k-NN does not).
+# Effect classes are very unequal - lift: ~880 "nothing happened" against ~110 lifts - and
+# a plain SVM can then call nearly every box under the magnet "not lifted" (measured on
+# seed 2's data: null-vs-lifted balanced accuracy 0.56 plain, 0.79 balanced; seeds 0/1
+# 0.91-0.92 either way). null: the thesis' unweighted fit.
+class_weight: null
 
 # 6.2.2: the effect prototype added to an entity to predict the next one: "mean" of the
 # class, or "medoid" (the member closest to the mean). The thesis found the mean too weak

@@ -18,5 +18,6 @@ learn:
   null_effect: 0.002
   min_class_size: 10
   instances_per_class: 30
+  class_weight: balanced
 execute:
   monitor: goal

@@ -20,5 +20,6 @@ learn:
   null_effect: null
   min_class_size: 0
   instances_per_class: null
+  class_weight: null
 execute:
   monitor: next
