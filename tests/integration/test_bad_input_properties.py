@@ -4,9 +4,10 @@ Whatever a user types or hands over, the job either runs (exit 0, a results line
 scenario) or stops before starting with one line (exit 2) - never a traceback, never more
 than a set memory. Most cases go through the checks the CLI runs before a job starts
 (:func:`affexp.pipeline.validate_config` on the config Hydra composes), in this process:
-800 scenario files and 200 override lists, each asserting either success or one
+300 scenario files and 60 override lists, each asserting either success or one
 :class:`~affexp.errors.AffexpError` line, with the rise of this process's peak RSS
-measured. Six more go through the real command, end to end.
+measured. Three more go through the real command, end to end (sizes chosen to keep CI
+under its 20 minutes; raise max_examples locally to probe harder).
 """
 
 from __future__ import annotations
@@ -235,7 +236,7 @@ def _validate(cfg: Any) -> str | None:
     return None
 
 
-@settings(max_examples=800, deadline=None, database=None, derandomize=True, phases=NO_SHRINK,
+@settings(max_examples=300, deadline=None, database=None, derandomize=True, phases=NO_SHRINK,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                  HealthCheck.function_scoped_fixture])
 @given(scenario_files())
@@ -250,7 +251,7 @@ def test_generated_scenario_files_pass_or_stop_in_one_line(scenario_configs, fil
     assert peak < CHECK_MEMORY_MB, (peak, content[:200])
 
 
-@settings(max_examples=200, deadline=None, database=None, derandomize=True, phases=NO_SHRINK,
+@settings(max_examples=60, deadline=None, database=None, derandomize=True, phases=NO_SHRINK,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(overrides)
 def test_generated_overrides_pass_or_stop_in_one_line(hydra_config, values):
@@ -281,7 +282,7 @@ def cli_cases(draw: Any) -> tuple[bytes, list[Any] | None, list[str]]:
     return content, None, extra
 
 
-@settings(max_examples=6, deadline=None, database=None, derandomize=True, phases=NO_SHRINK,
+@settings(max_examples=3, deadline=None, database=None, derandomize=True, phases=NO_SHRINK,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(cli_cases())
 def test_the_command_runs_with_a_results_line_per_scenario_or_stops_in_one_line(model, tmp_path_factory, case):

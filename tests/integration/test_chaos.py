@@ -25,8 +25,8 @@ import pytest
 from test_collect import _cli, _group_alive, _runs
 
 SEED = 16
-KILLS_IN_COLLECT = 6
-KILLS_IN_LEARN = 4
+KILLS_IN_COLLECT = 3
+KILLS_IN_LEARN = 2
 SETTINGS = 12
 CHAOS = ["debug=kinematic", "stages=[collect,learn]", "recording.enabled=false", f"collect.settings={SETTINGS}",
          "collect.chunk_size=1", "collect.workers=2", "simulator.scanner.rows=30", "simulator.scanner.cols=30"]
