@@ -61,7 +61,10 @@ def run_on_ray(fn: Callable[[J], Any], jobs: Sequence[J], workers: int, address:
             while queue or pending:
                 while queue and len(pending) < workers:
                     job = queue.popleft()
-                    pending[remote.remote(fn, job)] = job
+                    try:
+                        pending[remote.remote(fn, job)] = job
+                    except ConnectionError as exc:  # the cluster went away while submitting
+                        raise _failure(ray, exc, watch) from None
                 try:
                     ready, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_S)
                 except ConnectionError as exc:  # a Ray Client whose server went away

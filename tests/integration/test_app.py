@@ -64,11 +64,16 @@ def test_the_config_and_the_recording_are_attached(job):
     assert f"rerun {rrds[0]}" in out.stdout
 
 
-def test_a_failing_job_ends_its_run_failed(tmp_path):
-    # A parameter the simulator does not take fails when the collect stage builds it,
-    # after the job's MLflow run has started.
+def test_a_config_error_found_by_a_stage_leaves_no_run_and_no_cache_folder(tmp_path):
+    # A parameter the simulator does not take is found when the collect stage builds it; the
+    # job stops in one line before anything is recorded (no FAILED run, no empty stage folder).
     out = _affexp(["debug=kinematic", "stages=[collect]", "collect.settings=2", "+simulator.bogus=1"], tmp_path)
     assert out.returncode == 2
     assert out.stderr.strip().splitlines()[-1].startswith("affexp: error: simulator 'kinematic' has no parameter 'bogus'")
-    client, run = _only_run(tmp_path)
-    assert run.info.status == "FAILED"
+    db = tmp_path / "runs" / "mlflow.db"
+    if db.exists():
+        client = MlflowClient(f"sqlite:///{db}")
+        exp = client.get_experiment_by_name("affexp")
+        assert exp is None or client.search_runs([exp.experiment_id]) == []
+    collect_dirs = tmp_path / "cache" / "collect"
+    assert not collect_dirs.exists() or not any(collect_dirs.iterdir())

@@ -177,7 +177,8 @@ def test_resume_after_an_interruption_gives_the_same_hash(reference: Dataset, tm
     settings = collect_cfg(settings=8, chunk_size=1)
     args = yaml.safe_dump({"collect": settings, "simulator": simulator_cfg(), "features": features_cfg(),
                            "out": str(out)})
-    child = subprocess.Popen([sys.executable, "-c", _CHILD, args], env={**os.environ, "PYTHONHASHSEED": "0"})
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, args], env={**os.environ, "PYTHONHASHSEED": "0"},
+                             preexec_fn=interactive_sigint)
     block_dir = out / "blocks"
     # interrupt as soon as some (not all) blocks are on disk
     while child.poll() is None and len(list(block_dir.glob("*.json")) if block_dir.exists() else []) < 2:
@@ -259,11 +260,17 @@ CLI_COLLECT = ["debug=kinematic", "stages=[collect]", "recording.enabled=false",
                "collect.chunk_size=1", "collect.workers=2"]
 
 
+def interactive_sigint() -> None:
+    """In the child before exec: Ctrl-C as in a terminal. A test runner started in the
+    background (``cmd &``) has SIGINT ignored, and an ignored signal stays ignored across exec."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _cli(args: list[str], cwd: Path, **kwargs: Any) -> subprocess.Popen:
     env = {**os.environ, "AFFEXP_CACHE": str(cwd / "cache")}
     env.pop("MLFLOW_TRACKING_URI", None)
     return subprocess.Popen([str(AFFEXP), *args], cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True, **kwargs)
+                            text=True, start_new_session=True, preexec_fn=interactive_sigint, **kwargs)
 
 
 def _blocks(cwd: Path) -> int:
