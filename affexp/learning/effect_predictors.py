@@ -94,9 +94,9 @@ class NeighborEffects(BaseEstimator):
 
     ``null_is_zero``: when the classifier names the "nothing happened" class (``learn.null_effect``,
     passed to ``fit`` as ``null_class``), predict exactly no change rather than a neighbour's
-    sensor noise, so that the planner's no-op pruning drops the step. Without it a drop on an
-    empty crane "changes" the scan by a neighbour's noise, and five such drops add up to a
-    stacked box in the predicted scan (measured: most stack plans on unsolvable scenes).
+    sensor noise, so that the planner's no-op pruning drops the step (a drop the classifier
+    calls "nothing happens" is then never part of a plan). On the benchmark's development set
+    it changed no plan: the repeated drops of the false stack plans are not called null.
     """
 
     def __init__(self, n_neighbors: int = 1, within_class: bool = True, weights: str = "uniform",
@@ -180,7 +180,8 @@ class NeighborEffects(BaseEstimator):
         effects = np.asarray(effects, dtype=np.float32)
         if relevant_entity is None:
             if self.mode == "target" or self.space == "effect" or len(self.target_groups):
-                raise ConfigError("effect_predictor neighbors: space=effect and mode=target need the feature indices")
+                raise ConfigError("effect_predictor neighbors: space=effect, mode=target and target_groups need the "
+                                  "feature indices")
             relevant_entity, relevant_effect = np.arange(X.shape[1]), np.zeros(0, dtype=np.int64)
         space, current = self._columns(np.asarray(relevant_entity, dtype=np.int64),
                                        np.asarray(relevant_effect, dtype=np.int64), layout)

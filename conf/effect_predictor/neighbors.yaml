@@ -19,7 +19,7 @@ space: entity
 mode: delta
 # When the classifier names the "nothing happened" class (learn.null_effect), predict no
 # change at all instead of a neighbour's sensor noise: the planner's no-op pruning then drops
-# the step (repeated drops on an empty crane otherwise "stack" a box in the predicted scan).
+# the step (a step the classifier calls "nothing happens" is never part of a plan).
 null_is_zero: true
 # Sensor groups predicted as resulting values even in delta mode (e.g. [crane]: after a drop
 # the rope carries nothing, after a lift the load's weight). [] keeps every feature a change.
