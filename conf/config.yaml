@@ -65,5 +65,9 @@ hydra:
     chdir: false
   callbacks:
     # One MLflow parent run per sweep, a child run per job (affexp/sweeps.py).
+    # The one _target_ in conf/, on purpose: Hydra builds its own callbacks from
+    # hydra.callbacks.<name>._target_ before any affexp code runs, so this hook of Hydra's
+    # (not an affexp component: nothing to choose, no entry point) cannot go through the
+    # registry. Every component is still selected by its registered name.
     mlflow_sweep:
       _target_: affexp.sweeps.MlflowSweepCallback

@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from affexp.errors import ConfigError
+from affexp.files import plain_config
 from affexp.features.layout import GROUPS
 
 PROTOTYPES: tuple[str, ...] = ("mean", "medoid")
@@ -46,7 +47,7 @@ class LearnSettings:
     @classmethod
     def from_mapping(cls, cfg: Mapping[str, Any] | None) -> "LearnSettings":
         """Parse ``cfg.learn``; unknown keys and bad values raise :class:`ConfigError`."""
-        d = _plain(cfg or {})
+        d = plain_config(cfg or {})
         if isinstance(d, LearnSettings):
             return d
         if not isinstance(d, Mapping):
@@ -121,14 +122,3 @@ class LearnSettings:
         d["group_weights"] = dict(self.group_weights)
         d["kind_weights"] = dict(self.kind_weights)
         return d
-
-
-def _plain(value: Any) -> Any:
-    try:
-        from omegaconf import DictConfig, OmegaConf
-
-        if isinstance(value, DictConfig):
-            return OmegaConf.to_container(value, resolve=True)
-    except ImportError:  # pragma: no cover - omegaconf comes with hydra-core
-        pass
-    return value

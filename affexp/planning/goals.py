@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from affexp.errors import ConfigError
+from affexp.files import plain_config
 from affexp.features.layout import FeatureLayout
 from affexp.planning.bounds import StepBounds
 
@@ -193,7 +194,7 @@ class Goal:
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any], layout: FeatureLayout) -> "Goal":
         """Build from a ``conf/goal/<name>.yaml`` node (a mapping or an OmegaConf node)."""
-        cfg = _plain(cfg)
+        cfg = plain_config(cfg)
         if not isinstance(cfg, Mapping):
             raise ConfigError(f"a goal config must be a mapping, got {cfg!r}")
         extra = sorted(set(cfg) - set(_GOAL_KEYS))
@@ -378,14 +379,3 @@ def _compile(term: Term, layout: FeatureLayout, where: str) -> _Band:
         hi = np.full_like(default, np.inf if term.max is None else term.max)
         scale = default
     return _Band(label, index, reduce, lo, hi, centre, scale)
-
-
-def _plain(cfg: Any) -> Any:
-    try:
-        from omegaconf import DictConfig, ListConfig, OmegaConf
-
-        if isinstance(cfg, (DictConfig, ListConfig)):
-            return OmegaConf.to_container(cfg, resolve=True)
-    except ImportError:  # pragma: no cover - omegaconf comes with hydra-core
-        pass
-    return cfg

@@ -6,14 +6,17 @@ sees one distance ahead (``scan.mean[0,0]``), a box at 0.5 m or closer blocks
 has random sparse effect prototypes selected by thresholds on one feature per action, for
 comparing strategies on many random goals. Both offer ``effect_bounds()``; the toy also
 says which features each action reads and writes (``reads``/``writes``), so searches on it
-use compact states.
+use compact states. :func:`goal_reaching_sequences` enumerates every action sequence one
+entity at a time: the reference a search strategy's plans are compared with.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import tracemalloc
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -85,6 +88,23 @@ class ToyPredictor:
 
     def writes(self, action: str) -> np.ndarray:
         return np.flatnonzero(np.any(self.prototypes[action] != 0, axis=0))
+
+
+def goal_reaching_sequences(model: Any, entity: np.ndarray, goal: Goal, max_depth: int, min_depth: int = 1
+                            ) -> Iterator[tuple[int, float, tuple[int, ...], list[int]]]:
+    """Every action sequence of ``min_depth..max_depth`` actions whose predicted outcome
+    satisfies ``goal``, shallowest first, predicted one entity at a time with no pruning:
+    ``(depth, goal error rounded to 1e-9, action indices into model.actions, effect ids)``."""
+    for depth in range(min_depth, max_depth + 1):
+        for seq in itertools.product(range(len(model.actions)), repeat=depth):
+            e, total, ids = entity.copy(), np.zeros_like(entity), []
+            for a in seq:
+                i, eff = model.predict_action(model.actions[a], e[None, :])
+                e, total = e + eff[0], total + eff[0]
+                ids.append(int(i[0]))
+            args = (e[None, :], total[None, :], model.actions[seq[-1]], np.array([ids[-1]]))
+            if goal.satisfied(*args)[0]:
+                yield depth, round(float(goal.error(*args)[0]), 9), seq, ids
 
 
 def toy_entity(ahead: float = 8.0, tension: float = 0.0) -> np.ndarray:

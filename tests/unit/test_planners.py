@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 from pathlib import Path
@@ -21,7 +20,7 @@ from affexp.recording import Recorder
 from affexp.stages.plan import plan as plan_stage
 from affexp.stages.plan import plan_to_dict
 from affexp.testing import check_search_strategy
-from affexp.testing.planning import RandomPredictor, ToyPredictor, toy_entity
+from affexp.testing.planning import RandomPredictor, ToyPredictor, goal_reaching_sequences, toy_entity
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "planner"
 F, TL, TR, LIFT, DROP = "move-forward", "turn-left", "turn-right", "lift", "drop"
@@ -34,18 +33,7 @@ def brute_force(model, entity, goal, max_depth):
     zero = np.zeros((1, entity.size))
     if goal.satisfied(entity[None, :], zero)[0]:
         return [], [(0, round(float(goal.error(entity[None, :], zero)[0]), 9), ())]
-    found = []
-    for depth in range(1, max_depth + 1):
-        for seq in itertools.product(range(len(model.actions)), repeat=depth):
-            e, total, ids = entity.copy(), np.zeros_like(entity), []
-            for a in seq:
-                i, eff = model.predict_action(model.actions[a], e[None, :])
-                e, total = e + eff[0], total + eff[0]
-                ids.append(int(i[0]))
-            args = (e[None, :], total[None, :], model.actions[seq[-1]], np.array([ids[-1]]))
-            if goal.satisfied(*args)[0]:
-                found.append((depth, round(float(goal.error(*args)[0]), 9), seq))
-    found.sort()
+    found = sorted((depth, error, seq) for depth, error, seq, _ in goal_reaching_sequences(model, entity, goal, max_depth))
     best = [model.actions[a] for a in found[0][2]] if found else None
     return best, found
 

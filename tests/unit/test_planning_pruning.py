@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import itertools
 import math
 import re
 
@@ -27,7 +26,7 @@ from affexp.sequences.macros import Macro, MacroPredictor
 from affexp.stages.plan import plan as plan_stage
 from affexp.stages.plan import plan_to_dict
 from affexp.testing.learning import synthetic_relations, thesis_layout
-from affexp.testing.planning import BUDGET_MESSAGE, RandomPredictor, ToyPredictor, toy_entity
+from affexp.testing.planning import BUDGET_MESSAGE, RandomPredictor, ToyPredictor, goal_reaching_sequences, toy_entity
 
 F, TL, TR, LIFT, DROP = "move-forward", "turn-left", "turn-right", "lift", "drop"
 ALGORITHM_1 = {"compact": False, "prune_noops": False, "merge_states": False}
@@ -38,17 +37,8 @@ def best_plan(model, entity, goal, max_depth):
     """Brute force: every action sequence, shallowest, then smallest error, then lexicographic."""
     if goal.satisfied(entity[None, :], np.zeros((1, entity.size)))[0]:
         return [], []
-    found = []
     for depth in range(1, max_depth + 1):
-        for seq in itertools.product(range(len(model.actions)), repeat=depth):
-            e, total, ids = entity.copy(), np.zeros_like(entity), []
-            for a in seq:
-                i, eff = model.predict_action(model.actions[a], e[None, :])
-                e, total = e + eff[0], total + eff[0]
-                ids.append(int(i[0]))
-            args = (e[None, :], total[None, :], model.actions[seq[-1]], np.array([ids[-1]]))
-            if goal.satisfied(*args)[0]:
-                found.append((depth, round(float(goal.error(*args)[0]), 9), seq, ids))
+        found = list(goal_reaching_sequences(model, entity, goal, depth, min_depth=depth))
         if found:
             _, _, seq, ids = min(found)
             return [model.actions[a] for a in seq], ids

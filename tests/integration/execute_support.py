@@ -1,0 +1,40 @@
+"""What the execution tests share: configs composed as the app does, a model learned by the
+real collect and learn stages, scenario files and two scenes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from hydra import compose, initialize_config_module
+
+from affexp.recording import Recorder
+from affexp.stages.collect import collect
+from affexp.stages.learn import learn
+from affexp.tracking import Tracker
+
+SMALL_SCAN = ["simulator.scanner.rows=90", "simulator.scanner.cols=90"]
+
+
+def compose_cfg(overrides: list[str]):
+    # The DART plugin's configs are added explicitly: the search-path plugin that adds them
+    # for the app is found by scanning hydra_plugins, which editable installs may hide.
+    with initialize_config_module("affexp.conf", version_base="1.3"):
+        return compose("config", overrides=["hydra.searchpath=[pkg://affexp_dart.conf]", *overrides])
+
+
+def learned_model(cfg, root: Path):
+    quiet = Tracker.disabled()
+    ds = collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, root / "collect", tracker=quiet,
+                 recorder=Recorder.disabled(), progress=False)
+    return learn(ds, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, root / "learn", tracker=quiet)
+
+
+def scenario_file(tmp_path: Path, scenarios: list[dict]) -> str:
+    p = tmp_path / "scenarios.json"
+    p.write_text(json.dumps({"scenarios": scenarios}))
+    return str(p)
+
+
+CLEAR = {"objects": []}
+CENTRED_BOX = {"objects": [{"shape": "box", "size": [0.15, 0.15, 0.15], "position": [0.34, 0.0], "mass": 6.0}]}
