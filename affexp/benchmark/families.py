@@ -9,7 +9,7 @@ physically needs, whatever the robot does:
 
 * lift - no box at all (spheres only; often one right under the magnet);
 * stack - no two boxes (a loaded crane over spheres, or one box and an empty crane);
-* approach - nothing on the floor within reach of five actions;
+* approach - nothing on the floor within reach of five actions, and nothing on the crane;
 * advance - the world is open, so there are no negatives.
 
 Every draw takes its randomness from the generator it is given, in a fixed order.
@@ -224,10 +224,10 @@ def approach_positive(rng: np.random.Generator, d: Draw) -> Candidate:
 
 
 def approach_negative(rng: np.random.Generator, d: Draw) -> Candidate:
-    """Nothing within reach: five actions get the front at most 2.0 m from where it starts."""
+    """Nothing within reach: five actions get the front at most 2.0 m from where it starts.
+    The crane is empty: a dropped load lands right in front, where it can be approached."""
     if rng.random() < 0.4:
-        load = d.objects.load(rng) if rng.random() < 0.5 else None
-        return Candidate("approach", "negative", "approach/empty", Scene((), crane_load=load))
+        return Candidate("approach", "negative", "approach/empty", Scene(()))
     objs: list[SceneObject] = []
     for _ in range(int(rng.integers(1, 3))):
         for _try in range(50):

@@ -33,11 +33,12 @@ from affexp.execution.outcomes import SuccessCriteria
 from affexp.execution.scenarios import Scenario, parse_scenarios
 from affexp.planning.goals import Goal
 from affexp.simulators.spec import RobotSpec
-from affexp.types import Scene
+from affexp.types import ACTIONS, Scene
 from affexp.stages.cache import _plain, atomic_write_text, is_complete, mark_complete, stage_dir, stage_lock
 
-#: Bump when a family's drawing changes, so that cached benchmarks are not reused.
-VERSION = 1
+#: Bump when a family's drawing or the verification changes, so that cached benchmarks are
+#: not reused. 2: approach negatives have an empty crane, and every negative is probed.
+VERSION = 2
 SCENARIO_FILE = "scenarios.yaml"
 
 
@@ -94,6 +95,10 @@ def _stream(seed: int, goal: str, kind: int, j: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(zlib.crc32(goal.encode()), kind, j)))
 
 
+#: Plans every negative is tried with before it is kept: each single action.
+PROBES: tuple[tuple[str, ...], ...] = tuple((a,) for a in ACTIONS)
+
+
 def _scenario(c: Candidate, index: int, witness: tuple[str, ...]) -> dict[str, Any]:
     meta = {"kind": c.kind, "family": c.family, "witness": list(witness), "witness_length": len(witness),
             "distractors": c.distractors}
@@ -118,7 +123,7 @@ def _generate_goal(spec: BenchmarkSpec, goal: str, draw: Draw, verifier: Verifie
             c = fn(_stream(spec.seed, goal, kind, drawn), draw)  # type: ignore[misc]
             drawn += 1
             verdict = verifier.check_positive(c.scene, (c.witness, *c.alternatives)) if kind == 0 \
-                else verifier.check_negative(c.scene)
+                else verifier.check_negative(c.scene, PROBES)
             if not verdict.ok:
                 reasons[verdict.reason] = reasons.get(verdict.reason, 0) + 1
                 continue

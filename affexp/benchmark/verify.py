@@ -9,7 +9,8 @@ A witness *reaches the goal* when, after some prefix of it, both hold:
 The second condition makes every positive solvable by a planner with a perfect model: the
 goal the planner is given is satisfied at the end of the witness. The kept witness is the
 shortest such prefix. A scene whose start already satisfies the goal is no test and is
-rejected, positive or negative.
+rejected, positive or negative; so is a negative that a probe plan (every single action)
+solves.
 """
 
 from __future__ import annotations
@@ -97,10 +98,16 @@ class Verifier:
                 return Verdict(True, got)
         return Verdict(False, reason="no candidate plan reaches the goal")
 
-    def check_negative(self, scene: Scene) -> Verdict:
+    def check_negative(self, scene: Scene, probes: Sequence[Sequence[str]] = ()) -> Verdict:
+        """Keep a negative whose goal holds neither at the start nor after any of ``probes``
+        (short plans run in the simulator: a family's reasoning about what the goal needs
+        is checked against the physics, not trusted)."""
         at_start = self.start_satisfies(scene)
         if at_start is None:
             return Verdict(False, reason="cannot be built")
         if at_start:
             return Verdict(False, reason="the goal holds at the start")
+        for plan in probes:
+            if self.run(scene, plan) is not None:
+                return Verdict(False, reason=f"{' '.join(plan)} reaches the goal")
         return Verdict(True)

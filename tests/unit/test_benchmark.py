@@ -63,7 +63,28 @@ def test_negatives_lack_what_their_goal_physically_needs(generated: list[dict]) 
         elif s.goal == "stack":
             assert len(boxes) <= 1, s.name
         else:   # five actions bring the front at most 2.0 m + a 0.35 m gap from the start
+            assert s.scene.crane_load is None, s.name   # a dropped load lands in reach
             assert all(math.hypot(*o.position) - o.footprint_radius > 0.225 + 2.0 + 0.35 for o in s.scene.objects)
+
+
+def test_a_negative_that_one_action_solves_is_rejected() -> None:
+    """An empty scene with a loaded crane looks like "nothing to approach", but dropping the
+    load puts a box right in front: the probes find that in the simulator."""
+    from affexp.benchmark.generate import PROBES
+    from affexp.benchmark.verify import Verifier
+    from affexp.planning.goals import Goal
+
+    sim = registry.build("simulator", SIM)
+    sim.reset(Scene(), seed=0)
+    extractor = registry.build("features", FEATURES).fit([sim.observe()])
+    cfg = GoalConfigs().get("approach")
+    goal = Goal.from_config(cfg, extractor.layout_)
+    verifier = Verifier(sim, extractor, goal, SuccessCriteria.from_config(cfg["success"], "approach"), RobotSpec())
+    load = Scene.from_dict({"objects": [], "crane_load": {
+        "shape": "box", "size": [0.14, 0.14, 0.15], "position": [0.0, 0.0], "mass": 5.0}})
+    verdict = verifier.check_negative(load, PROBES)
+    assert not verdict.ok and verdict.reason == "drop reaches the goal"
+    assert verifier.check_negative(Scene(()), PROBES).ok
 
 
 def test_the_set_is_a_function_of_its_seed(generated: list[dict]) -> None:
