@@ -97,6 +97,9 @@ def build_result(index: int, scenario: Scenario, goal: str, seed: int, plan: Pla
         "noop_steps": [] if max_change is None else noop_steps(plan, max_change),
         "expanded_per_depth": [int(n) for n in plan.stats.get("expanded_per_depth", [])],
     }
+    check = plan.stats.get("plan_check")
+    if check:    # planner.min_agreement: the goal-satisfying plans the check turned down
+        d["plans_checked"], d["plans_rejected"] = int(check["plans_checked"]), int(check["plans_rejected"])
     status = plan_status(plan)
     d["plan_status"], d["plan_message"] = status["status"], status["message"]
     d.update(execution_fields(start, execution, outcome))

@@ -219,13 +219,16 @@ class NeighborEffects(BaseEstimator):
         self.bounds_ = (lo, hi)
         return self
 
-    def neighbors(self, X: np.ndarray, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def neighbors(self, X: np.ndarray, ids: np.ndarray | None, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``(indices, distances)`` (``B x k``) of each entity's nearest training instances
-        (``X`` on :attr:`inputs_`); index -1 (distance inf) pads when the class has fewer than ``k``."""
+        (``X`` on :attr:`inputs_`), of its class ``ids`` when ``within_class`` (``ids`` None:
+        among all instances); index -1 (distance inf) pads when the class has fewer than ``k``
+        (default ``n_neighbors``)."""
         check_is_fitted(self, "train_")
         X = np.asarray(X, dtype=np.float64)[:, self.space_pos_]
-        ids = np.asarray(ids, dtype=np.int64)
-        k = min(int(self.n_neighbors), max(len(self.labels_), 1))
+        within = self.within_class and ids is not None
+        ids = np.asarray(ids if ids is not None else np.zeros(len(X)), dtype=np.int64)
+        k = min(int(self.n_neighbors if k is None else k), max(len(self.labels_), 1))
         out_i = np.full((len(X), k), -1, dtype=np.int64)
         out_d = np.full((len(X), k), np.inf)
         train = self.train_.astype(np.float64)
@@ -233,7 +236,7 @@ class NeighborEffects(BaseEstimator):
             z = (X[lo:lo + _BLOCK] - self.mean_) * self.scale_
             d2 = (z * z).sum(axis=1)[:, None] - 2.0 * (z @ train.T) + self.train_sq_[None, :]
             np.maximum(d2, 0.0, out=d2)
-            if self.within_class:
+            if within:
                 d2[self.labels_[None, :] != ids[lo:lo + _BLOCK, None]] = np.inf
             part = np.argpartition(d2, k - 1, axis=1)[:, :k] if k < d2.shape[1] else \
                 np.broadcast_to(np.arange(d2.shape[1]), (len(z), d2.shape[1])).copy()
@@ -252,7 +255,25 @@ class NeighborEffects(BaseEstimator):
         else:
             w = valid.astype(np.float64)
         w /= np.maximum(w.sum(axis=1, keepdims=True), 1e-300)
-        rows = np.where(valid, idx, 0)
+        return self._effects(X, np.where(valid, idx, 0), w, np.asarray(ids, dtype=np.int64))
+
+    def predict_ranked(self, X: np.ndarray, ranks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(labels, effects)``: for each entity, the effect of its ``ranks[i]``-th nearest
+        training instance among *all* of the action's instances (0: the nearest), whatever
+        the classifier would say, and that instance's effect class. Replaying a plan with
+        rank 0, 1, ... asks how the plan would have gone in each of the most similar
+        situations the robot has met (:mod:`affexp.planning.plan_check`)."""
+        ranks = np.asarray(ranks, dtype=np.int64).reshape(-1)
+        if len(ranks) != len(X) or (ranks < 0).any():
+            raise ConfigError(f"predict_ranked needs one rank >= 0 per entity, got {ranks.tolist()} for {len(X)}")
+        idx, _ = self.neighbors(X, None, k=int(ranks.max()) + 1 if len(ranks) else 1)
+        rows = idx[np.arange(len(idx)), np.minimum(ranks, idx.shape[1] - 1)][:, None]
+        labels = self.labels_[rows[:, 0]]
+        return labels, self._effects(X, rows, np.ones(rows.shape), labels)
+
+    def _effects(self, X: np.ndarray, rows: np.ndarray, w: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        """The weighted effects of training ``rows`` (``B x k``) for entities ``X`` whose
+        effect class is ``ids``."""
         out = np.zeros((len(rows), self.results_.shape[1]))
         for j in range(rows.shape[1]):       # k sparse row gathers, each B x d
             part = self.results_[rows[:, j]]
@@ -263,5 +284,5 @@ class NeighborEffects(BaseEstimator):
         if tcols is not None and tcols.size:
             out[:, tcols] -= np.asarray(X, dtype=np.float64)[:, self.current_pos_]
         if getattr(self, "null_class_", None) is not None:
-            out[np.asarray(ids, dtype=np.int64) == self.null_class_] = 0.0
+            out[ids == self.null_class_] = 0.0
         return out

@@ -124,6 +124,19 @@ class ActionModel:
         out = np.asarray(self.effect_predictor.predict(inputs, ids), dtype=np.float64)
         return out if columns is None else out[:, columns]
 
+    def ranked_effect(self, x: np.ndarray, ranks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(effect ids, effects on the relevant effect features)`` of each entity's
+        ``ranks[i]``-th most similar training instance (``x`` restricted to :attr:`reads`);
+        only an effect predictor that keeps its instances (``neighbors``) can say."""
+        ranked = getattr(self.effect_predictor, "predict_ranked", None)
+        if ranked is None:
+            raise ConfigError(f"{self.action}: effect_predictor "
+                              f"{type(self.effect_predictor).__name__ if self.effect_predictor else 'prototype'} "
+                              "keeps no training instances to replay plans with; use effect_predictor=neighbors "
+                              "or set planner.min_agreement=null")
+        labels, out = ranked(np.asarray(x, dtype=np.float64)[:, self._positions[1]], ranks)
+        return np.asarray(labels, dtype=np.int64), np.asarray(out, dtype=np.float64)
+
     def effect_range(self) -> tuple[np.ndarray, np.ndarray]:
         """Elementwise ``(low, high)`` over every effect the action can be predicted to have."""
         if self.effect_predictor is not None and hasattr(self.effect_predictor, "bounds_"):
@@ -170,6 +183,18 @@ class AffordanceModel:
         dtype = e.dtype if np.issubdtype(e.dtype, np.floating) else np.float64
         effects = np.zeros(e.shape, dtype=dtype)
         effects[:, m.relevant_effect] = m.effect(ids, x)
+        return ids, effects
+
+    def predict_action_ranked(self, action: str, entities: np.ndarray,
+                              ranks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Like :meth:`predict_action`, but each entity gets the real effect (and effect
+        class) of its ``ranks[i]``-th most similar training instance of ``action``, not the
+        classifier's prediction (:meth:`ActionModel.ranked_effect`)."""
+        m = self[action]
+        e = self._batch(entities)
+        ids, eff = m.ranked_effect(e[:, m.reads], ranks)
+        effects = np.zeros(e.shape, dtype=np.float64)
+        effects[:, m.relevant_effect] = eff
         return ids, effects
 
     # Compact search states (the optional Predictor methods of affexp.protocols).

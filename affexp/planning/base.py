@@ -3,7 +3,8 @@
 Both ``bfs`` and ``best_first`` take ``max_depth``, the budget (``max_nodes``,
 ``max_memory_mb``), ``batch_size`` and the three switches of
 :mod:`affexp.planning.states` (``compact``, ``prune_noops`` with ``noop_tolerance``,
-``merge_states`` with ``merge_tolerance``). A plugin planner may subclass
+``merge_states`` with ``merge_tolerance``) and the plan check (``min_agreement``,
+``rollouts``: :mod:`affexp.planning.plan_check`). A plugin planner may subclass
 :class:`BudgetedSearch` to get the same parameters and their one-line config errors.
 """
 
@@ -12,9 +13,12 @@ from __future__ import annotations
 import inspect
 from typing import Any
 
+import numpy as np
+
 from affexp.planning import budget as bud
 from affexp.planning.expansion import check_batch_size, check_max_depth
 from affexp.planning.goals import Goal
+from affexp.planning.plan_check import NeighborRollouts, check_agreement
 from affexp.planning.states import MIN_MERGE_TOLERANCE, SearchSpace, check_flag, check_tolerance
 from affexp.protocols import Predictor
 
@@ -38,6 +42,8 @@ class BudgetedSearch:
     noop_tolerance: float
     merge_states: bool
     merge_tolerance: float
+    min_agreement: float | None
+    rollouts: int
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
         names = [p for p in inspect.signature(type(self).__init__).parameters if p != "self"]
@@ -51,11 +57,17 @@ class BudgetedSearch:
             check_flag(getattr(self, key), key, self.name)
         check_tolerance(self.noop_tolerance, "noop_tolerance", self.name)
         check_tolerance(self.merge_tolerance, "merge_tolerance", self.name, MIN_MERGE_TOLERANCE)
+        check_agreement(getattr(self, "min_agreement", None), getattr(self, "rollouts", 5), self.name)
 
-    def _space(self, model: Predictor, goal: Goal) -> SearchSpace:
-        return SearchSpace.build(model, goal, compact=self.compact,
-                                 noop_tolerance=self.noop_tolerance if self.prune_noops else None,
-                                 merge_tolerance=self.merge_tolerance if self.merge_states else None)
+    def _space(self, model: Predictor, goal: Goal, entity: np.ndarray | None = None) -> SearchSpace:
+        """The search's states; with ``min_agreement`` set (and the start ``entity``), the plan
+        check of :mod:`affexp.planning.plan_check` too."""
+        space = SearchSpace.build(model, goal, compact=self.compact,
+                                  noop_tolerance=self.noop_tolerance if self.prune_noops else None,
+                                  merge_tolerance=self.merge_tolerance if self.merge_states else None)
+        if getattr(self, "min_agreement", None) is not None and entity is not None:
+            space.check = NeighborRollouts(model, entity, goal, self.rollouts, float(self.min_agreement))
+        return space
 
     def _budget(self, space: SearchSpace) -> bud.NodeBudget:
         """Checked before the search starts: the node budget that fits the memory budget."""

@@ -62,7 +62,7 @@ class BestFirstSearch(BudgetedSearch):
     def __init__(self, max_depth: int = 5, weight: float = 1.0, max_nodes: int = 10000,
                  max_memory_mb: float = 512, batch_size: int | None = None, compact: bool = True,
                  prune_noops: bool = True, noop_tolerance: float = NOOP_TOLERANCE, merge_states: bool = True,
-                 merge_tolerance: float = MERGE_TOLERANCE):
+                 merge_tolerance: float = MERGE_TOLERANCE, min_agreement: float | None = None, rollouts: int = 5):
         self.max_depth = max_depth
         self.weight = weight
         self.max_nodes = max_nodes
@@ -73,6 +73,8 @@ class BestFirstSearch(BudgetedSearch):
         self.noop_tolerance = noop_tolerance
         self.merge_states = merge_states
         self.merge_tolerance = merge_tolerance
+        self.min_agreement = min_agreement
+        self.rollouts = rollouts
         self._check_params()
 
     def _check_params(self) -> None:
@@ -86,7 +88,7 @@ class BestFirstSearch(BudgetedSearch):
         started = time.perf_counter()
         entity = ex.check_inputs(model, entity, goal)
         bounds = step_bounds(model, goal.layout)
-        space = self._space(model, goal)
+        space = self._space(model, goal, entity)
         budget = self._budget(space)
         tree, state, effect = ex.start_tree(space, entity)
         stats = {**self._stats(space, budget), "weight": self.weight, "bounds": bounds.source}
@@ -98,6 +100,8 @@ class BestFirstSearch(BudgetedSearch):
         search.run(state, effect)
         stats.update(expanded_per_depth=search.expanded_per_depth, model_calls=search.calls, pruned=search.pruned,
                      noops=search.noops, merged=search.merged, plans_found=int(tree.satisfied[1:].sum()))
+        if space.check is not None:
+            stats["plan_check"] = space.check.describe()
         log_search_tree(recorder, tree, search.best, model.actions)
         return ex.finish(model, tree, entity, search.best, started=started, nodes_expanded=search.expanded,
                          max_depth=self.max_depth, stats=stats, exhausted=search.exhausted())

@@ -55,7 +55,7 @@ class BreadthFirstSearch(BudgetedSearch):
     def __init__(self, max_depth: int = 5, mode: str = "first", max_nodes: int = 10000,
                  max_memory_mb: float = 512, batch_size: int | None = None, compact: bool = True,
                  prune_noops: bool = True, noop_tolerance: float = NOOP_TOLERANCE, merge_states: bool = True,
-                 merge_tolerance: float = MERGE_TOLERANCE):
+                 merge_tolerance: float = MERGE_TOLERANCE, min_agreement: float | None = None, rollouts: int = 5):
         self.max_depth = max_depth
         self.mode = mode
         self.max_nodes = max_nodes
@@ -66,6 +66,8 @@ class BreadthFirstSearch(BudgetedSearch):
         self.noop_tolerance = noop_tolerance
         self.merge_states = merge_states
         self.merge_tolerance = merge_tolerance
+        self.min_agreement = min_agreement
+        self.rollouts = rollouts
         self._check_params()
 
     def _check_params(self) -> None:
@@ -77,7 +79,7 @@ class BreadthFirstSearch(BudgetedSearch):
         self._check_params()
         started = time.perf_counter()
         entity = ex.check_inputs(model, entity, goal)
-        space = self._space(model, goal)
+        space = self._space(model, goal, entity)
         budget = self._budget(space)
         tree, state, effect = ex.start_tree(space, entity)
         stats = {**self._stats(space, budget), "mode": self.mode}
@@ -129,6 +131,8 @@ class BreadthFirstSearch(BudgetedSearch):
                      noops=noops, merged=merged)
         if self.mode == "all":
             stats["plans"] = ex.summarise(model, tree, plans)
+        if space.check is not None:
+            stats["plan_check"] = space.check.describe()
         log_search_tree(recorder, tree, best, model.actions)
         exhausted = budget.exhausted(expanded, len(expanded_per_depth) - 1) if cut else None
         return ex.finish(model, tree, entity, best, started=started, nodes_expanded=expanded,

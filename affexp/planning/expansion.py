@@ -3,7 +3,8 @@
 Expansion follows Algorithm 1 lines 12-18 for a chunk of nodes at once: for each action,
 one model call predicts the effect of that action on every node of the chunk; next
 state = state + predicted effect, next total effect = total effect + predicted effect.
-The goal is tested on each child as it is generated.
+The goal is tested on each child as it is generated (and, with a plan check, a child
+that satisfies it counts only if its plan passes the check: :mod:`affexp.planning.plan_check`).
 
 Search nodes carry the state vectors of :class:`~affexp.planning.states.SearchSpace`
 (compact when the model says what it reads) and their accumulated effect only on
@@ -112,6 +113,10 @@ def expand(space: SearchSpace, tree: SearchTree, parents: np.ndarray, states: np
         noop = space.noop(action, eff)
         del eff
         sat = goal.satisfied(nxt, nxt_eff, action, eids)
+        if space.check is not None and sat.any():
+            rows = np.flatnonzero(sat)
+            plans = [[model.actions[i] for i in tree.actions_of(int(parents[r]))] + [action] for r in rows]
+            sat[rows] = space.check.accept(plans)
         dist = goal.distance(nxt, nxt_eff, action, eids)
         err = goal.error(nxt, nxt_eff, action, eids)
         ids_l.append(tree.add(parents, a, eids, dist, err, sat))

@@ -94,7 +94,8 @@ class SearchSpace:
 
     ``model`` is what the search calls (compact or the original predictor), ``goal`` the
     goal over its states, ``index`` the full-vector feature of each state column (None:
-    full vectors), ``effect_cols`` the state columns of ``goal.effect_index``.
+    full vectors), ``effect_cols`` the state columns of ``goal.effect_index``, ``check``
+    the plan check, if any.
     """
 
     model: Predictor
@@ -105,6 +106,9 @@ class SearchSpace:
     noop_scale: np.ndarray | None
     merge_cell: np.ndarray | None
     hash_mult: np.ndarray | None = None
+    #: Optional plan check (:class:`~affexp.planning.plan_check.NeighborRollouts`): a goal-
+    #: satisfying child counts as a plan only if ``check.accept([its actions])``.
+    check: Any = None
 
     @classmethod
     def build(cls, model: Predictor, goal: Goal, *, compact: bool = True, noop_tolerance: float | None = 0.02,
@@ -176,7 +180,8 @@ class SearchSpace:
 
     def describe(self) -> dict[str, Any]:
         return {"state_features": self.width, "compact": self.index is not None,
-                "prune_noops": self.noop_scale is not None, "merge_states": self.merging}
+                "prune_noops": self.noop_scale is not None, "merge_states": self.merging,
+                **({"plan_check": self.check.describe()} if self.check is not None else {})}
 
 
 def _multipliers(width: int) -> np.ndarray:

@@ -21,3 +21,10 @@ learn:
   class_weight: balanced
 execute:
   monitor: goal
+# The plan check (affexp/planning/plan_check.py): a plan counts only if at least 3 of its 5
+# replays with the most similar training instances reach the goal too. Chosen on the
+# development set (seed 2027, docs/science.md): 0.6 cut the plans on approach and stack
+# negatives from 75-80 % to 5-10 % for 5.5 points of success on positives; 0.4 kept 15-30 %.
+planner:
+  min_agreement: 0.6
+  rollouts: 5

@@ -23,3 +23,5 @@ learn:
   class_weight: null
 execute:
   monitor: next
+planner:
+  min_agreement: null

@@ -29,3 +29,11 @@ prune_noops: true
 noop_tolerance: 0.02
 merge_states: true
 merge_tolerance: 1.0e-6
+# The plan check (affexp/planning/plan_check.py): a plan counts only if, replayed with the real
+# effects of the `rollouts` most similar training instances of each step's action (rank 1, 2, ...),
+# at least min_agreement of the replays reach the goal too; otherwise the search goes on.
+# null: no check (the thesis). Needs effect_predictor=neighbors (the instances are what is replayed).
+min_agreement: null
+# 5: the replays see the five most similar situations; more makes the share finer and the
+# check slower (one neighbour search per rollout and step).
+rollouts: 5
