@@ -4,7 +4,8 @@ The job joins the cluster the ways a user does (``RAY_ADDRESS``, ``ray://`` thro
 ``collect.ray_address``, ``hydra.launcher.address``), gives joblib's dataset hash, survives
 losing a worker node mid-collection (Ray redoes the lost chunks on the node left), stops
 with one line when the whole cluster goes and resumes from the blocks it kept; a two-job
-sweep runs as Ray tasks on both nodes, recorded as child runs of one MLflow parent.
+sweep runs as Ray tasks on both nodes, recorded as child runs of one MLflow parent, and a
+sweep job lost with its node is one line, a KILLED child run and a FAILED parent.
 
 The nodes are stopped by their process ids when the module ends, whatever happened; the
 last test checks that none of their processes is left.
@@ -12,6 +13,7 @@ last test checks that none of their processes is left.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import subprocess
@@ -19,12 +21,14 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 from mlflow.tracking import MlflowClient
 
 pytest.importorskip("ray")
 
+from affexp.stages.cache import stage_lock  # noqa: E402
 from affexp.testing.ray_cluster import LocalRayCluster  # noqa: E402
 
 pytestmark = [pytest.mark.ray, pytest.mark.slow]
@@ -164,6 +168,66 @@ def test_a_two_job_sweep_runs_as_ray_tasks_recorded_as_children_of_one_parent(cl
     assert {c.info.run_name for c in children} == {"classifier=svm", "classifier=knn"}
     # The two jobs shared one collection through the stage cache.
     assert len([d for d in (tmp_path / "cache" / "collect").iterdir() if d.is_dir()]) == 1
+
+
+def _collect_dir(root: Path, overrides: list[str]) -> Path:
+    """The collect stage's folder of a job with ``overrides`` whose cache is ``root/cache``."""
+    from hydra import compose, initialize_config_module
+
+    from affexp.stages.cache import stage_dir
+    from affexp.stages.collect import collect_settings_hash_parts
+
+    with initialize_config_module("affexp.conf", version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    return stage_dir(root / "cache", "collect",
+                     collect_settings_hash_parts(cfg.collect, cfg.simulator, cfg.features, cfg.seed))
+
+
+def _children(root: Path) -> list[Any]:
+    client = MlflowClient(f"sqlite:///{root / 'runs' / 'mlflow.db'}")
+    runs = client.search_runs([client.get_experiment_by_name("affexp").experiment_id])
+    return [r for r in runs if "mlflow.parentRunId" in r.data.tags]
+
+
+def test_a_sweep_job_lost_with_its_node_is_a_killed_child_run(cluster: LocalRayCluster, tmp_path: Path) -> None:
+    job_args = ["debug=kinematic", "stages=[collect]", "recording.enabled=false"]
+    args = ["-m", *job_args, "classifier=svm,knn", "hydra/launcher=ray_cluster",
+            f"hydra.launcher.address={cluster.address}", "hydra.launcher.num_cpus=1"]
+    collect_dir = _collect_dir(tmp_path, [*job_args, "classifier=svm"])  # both jobs': no classifier in it
+    worker = next(n for n in cluster.nodes if n.alive and not n.head)  # (a node lost earlier stays listed)
+    # The test holds the collection's lock, as a job computing it would: neither job (one per
+    # node) gets past its collect stage until the second node is gone, whatever the load.
+    held = contextlib.ExitStack()
+    held.enter_context(stage_lock(collect_dir))
+    with held, Driver(tmp_path, args, _env(tmp_path)) as job:
+        # (Child runs are looked for once a job runs: the sweep has made the MLflow store by then.)
+        job.wait_until(lambda: worker.task_pids("affexp job")
+                       and [r.info.status for r in _children(tmp_path)] == ["RUNNING"] * 2,
+                       "both jobs running, one on the second node")
+        cluster.kill(worker)  # the machine and the job on it, at once
+        held.close()  # the job on the head goes on
+        code, out, err = job.finish()
+    cluster.add_node(num_cpus=1)  # for the tests after this one, whatever this one finds
+    assert code == 2, err[-3000:]
+    lines = [line for line in err.splitlines() if line.startswith("affexp: error:")]
+    assert len(lines) == 1 and err.strip().splitlines()[-1] == lines[0], err[-3000:]
+    lost = re.fullmatch(r"affexp: error: job (\d) \(.* (classifier=\w+)\) was lost on the Ray cluster \(\w+: .+\)",
+                        lines[0])
+    assert lost, lines[0]
+    assert "Traceback" not in err
+    # The other job, on the head, collected into the folder whose lock the test held.
+    assert re.search(rf"^dataset\s+[0-9a-f]{{64}}\s+{re.escape(str(collect_dir))}$", out, re.M), out[-3000:]
+    assert re.search(rf"hydra/launcher=ray_cluster: job {1 - int(lost.group(1))} finished on node", out + err)
+    children = {r.info.run_name: r for r in _children(tmp_path)}
+    assert sorted(children) == ["classifier=knn", "classifier=svm"]
+    other = ({"classifier=svm", "classifier=knn"} - {lost.group(2)}).pop()
+    assert children[lost.group(2)].info.status == "KILLED"
+    assert children[other].info.status == "FINISHED"
+    assert children[other].data.metrics["collect/instances"] > 0
+    parents = {r.data.tags["mlflow.parentRunId"] for r in children.values()}
+    assert len(parents) == 1
+    parent = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}").get_run(parents.pop())
+    assert parent.data.tags["sweep"] == "parent" and parent.info.status == "FAILED"
 
 
 def test_a_lost_cluster_stops_the_job_with_one_line_and_it_resumes(cluster: LocalRayCluster, reference: str,
