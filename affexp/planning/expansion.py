@@ -110,9 +110,13 @@ def expand(space: SearchSpace, tree: SearchTree, parents: np.ndarray, states: np
         eids, eff = predict(model, action, states)
         nxt = states + eff
         nxt_eff = effects + eff[:, space.effect_cols]
+        sat = goal.satisfied(nxt, nxt_eff, action, eids)
         noop = space.noop(action, eff)
         del eff
-        sat = goal.satisfied(nxt, nxt_eff, action, eids)
+        if space.check is not None:
+            # A step predicted to change nothing does not complete a plan: it adds nothing to
+            # the plan without it (which, if it satisfied the goal, was checked one step sooner).
+            sat &= ~noop
         if space.check is not None and sat.any():
             rows = np.flatnonzero(sat)
             plans = [[model.actions[i] for i in tree.actions_of(int(parents[r]))] + [action] for r in rows]

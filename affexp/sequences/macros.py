@@ -247,6 +247,24 @@ class MacroPredictor:
         effects[:, m.relevant_effect] = m.effect(ids, x)
         return ids, effects
 
+    def predict_action_ranked(self, action: str, entities: np.ndarray,
+                              ranks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The plan check's replays (:mod:`affexp.planning.plan_check`): an atomic action as
+        the wrapped model replays it; a macro as its actions replayed one after the other
+        (the effect ids are the macro's classifier's)."""
+        ranked = getattr(self.model, "predict_action_ranked", None)
+        if ranked is None:
+            raise ConfigError("planner.min_agreement replays plans with the most similar training instances, "
+                              "which this model cannot give; set planner.min_agreement=null")
+        if action not in self.macros:
+            return ranked(action, entities, ranks)
+        start = np.atleast_2d(np.asarray(entities, dtype=np.float64))
+        e = start.copy()
+        for a in self.macros[action].actions:
+            e = e + ranked(a, e, ranks)[1]
+        m = self.macros[action].model
+        return m.classify(start[:, m.reads]), e - start
+
     # Compact search states (the optional Predictor methods), when the wrapped model has them.
     def reads(self, action: str) -> np.ndarray | None:
         if action in self.macros:

@@ -125,7 +125,8 @@ def part2() -> None:
         t0 = time.perf_counter()
         ds = collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, root / "collect", tracker=off,
                      recorder=Recorder.disabled(), progress=False)
-        model = learn(ds, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, root / "learn", tracker=off)
+        model = learn(ds, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, root / "learn", tracker=off,
+                      effect_predictor_cfg=cfg.effect_predictor)
         t1 = time.perf_counter()
         out = run_sequences(cfg, model, root / "out")
         t2 = time.perf_counter()

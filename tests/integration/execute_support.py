@@ -27,7 +27,8 @@ def learned_model(cfg, root: Path):
     quiet = Tracker.disabled()
     ds = collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, root / "collect", tracker=quiet,
                  recorder=Recorder.disabled(), progress=False)
-    return learn(ds, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, root / "learn", tracker=quiet)
+    return learn(ds, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, root / "learn", tracker=quiet,
+                 effect_predictor_cfg=cfg.effect_predictor)
 
 
 def scenario_file(tmp_path: Path, scenarios: list[dict]) -> str:

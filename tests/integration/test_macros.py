@@ -45,7 +45,8 @@ def learned(tmp_path_factory):
     off = Tracker.disabled()
     dataset = collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, root / "collect", tracker=off,
                       recorder=Recorder.disabled(), progress=False)
-    model = learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, root / "learn", tracker=off)
+    model = learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, root / "learn", tracker=off,
+                  effect_predictor_cfg=cfg.effect_predictor)
     return cfg, model, root
 
 
