@@ -48,18 +48,24 @@ def action_model(action: str, effects: np.ndarray, labels: np.ndarray, predicted
                        effect_inputs=inputs)
 
 
-def world(predictor: type | None = NeighborEffects) -> AffordanceModel:
+def world(predictor: type | None = NeighborEffects, move_by: float = 0.4, lift: bool = False) -> AffordanceModel:
     turn = np.zeros((5, 5))
     turn[:, 3] = np.pi / 4
     turn[2, 0] = -6.5                        # the third most similar try showed an object 1.5 m ahead
     turn_labels = np.array([0, 0, 1, 0, 0])
     move = np.zeros((5, 5))
-    move[:, 0], move[:, 2] = -0.4, 0.4
+    move[:, 0], move[:, 2] = -move_by, move_by
     make = (lambda: predictor()) if predictor else (lambda: None)
-    return AffordanceModel(LAYOUT, {
+    models = {
         "move-forward": action_model("move-forward", move, np.zeros(5, dtype=np.int64), 0, make()),
         "turn-left": action_model("turn-left", turn, turn_labels, 1, make()),
-    }, report={})
+    }
+    if lift:   # predicted to do nothing (class 0 is empty), though every try moved the view
+        lifted = np.zeros((5, 5))
+        lifted[:, 0] = -6.5
+        lifted[0, 0] = 0.0
+        models["lift"] = action_model("lift", lifted, np.array([0, 1, 1, 1, 1]), 0, make())
+    return AffordanceModel(LAYOUT, models, report={})
 
 
 @pytest.mark.parametrize("strategy", [BreadthFirstSearch, BestFirstSearch])
@@ -97,3 +103,14 @@ def test_a_model_without_instances_or_a_bad_value_fails_in_one_line() -> None:
     for bad in ({"min_agreement": 1.5}, {"min_agreement": True}, {"rollouts": 0}):
         with pytest.raises(ConfigError, match="min_agreement|rollouts"):
             BreadthFirstSearch(**bad)
+
+
+def test_a_step_predicted_to_change_nothing_does_not_complete_a_checked_plan() -> None:
+    """``turn-left lift``: the turn's predicted effect already satisfies the goal and the lift
+    is predicted to change nothing, yet its replays (whose lifts moved the view) agree; the
+    plan without the lift was turned down, so the plan with it is no plan either."""
+    model = world(move_by=0.2, lift=True)
+    assert BreadthFirstSearch(prune_noops=False).plan(model, EMPTY, CLOSER).actions == ["turn-left"]
+    plan = BreadthFirstSearch(min_agreement=0.6).plan(model, EMPTY, CLOSER)
+    assert plan.actions == ["move-forward"] * 3
+    assert NeighborRollouts(model, EMPTY, CLOSER, 5, 0.6).agreement([["turn-left", "lift"]])[0] >= 0.6
