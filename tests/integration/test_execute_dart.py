@@ -106,21 +106,22 @@ def test_dart_replanning_recovers_when_a_sphere_rolled_into_the_path(dart):
 
 @pytest.mark.dart
 def test_dart_evaluate_with_replanning_reports_both_ways(dart, tmp_path):
-    sphere = {"objects": [{"shape": "sphere", "size": [0.2], "position": [0.7, 0.0], "mass": 1.0}]}
-    clear, pushed = _dart_eval(dart, tmp_path, [{"name": "clear", "goal": "advance", "scene": CLEAR},
-                                                {"name": "sphere", "goal": "advance", "scene": sphere}],
+    # Two scenes the 300-setting model plans for (advance in the clear, lift of the box under
+    # the magnet); whether the monitor then detects anything is up to the physics.
+    clear, lifted = _dart_eval(dart, tmp_path, [{"name": "clear", "goal": "advance", "scene": CLEAR},
+                                                {"name": "box", "goal": "lift", "scene": CENTRED_BOX}],
                                "execute.replan=true")
-    for r in (clear, pushed):
+    for r in (clear, lifted):
         base = r["without_replan"]
-        assert base is not None and base["replans"] == 0 and base["executed"]
+        assert base is not None and base["replans"] == 0 and base["executed"], (r["name"], r["plan_message"])
         assert base["executed_actions"] == r["plan"]  # the thesis' run: the plan, to its end
     if not clear["without_replan"]["detections"]:  # nothing to replan: one run, reported twice
         assert clear["replans"] == 0
         assert {k: clear[k] for k in clear["without_replan"]} == clear["without_replan"]
-    if pushed["without_replan"]["detections"]:
-        assert pushed["replans"] >= 1 and len(pushed["replan_plans"]) == pushed["replans"]
-        assert pushed["executed_actions"][0] == pushed["plan"][0]
-    assert math.isfinite(pushed["timings"]["total_s"])
+    if lifted["without_replan"]["detections"]:
+        assert lifted["replans"] >= 1 and len(lifted["replan_plans"]) == lifted["replans"]
+        assert lifted["executed_actions"][0] == lifted["plan"][0]
+    assert math.isfinite(lifted["timings"]["total_s"])
 
 
 @pytest.mark.dart
