@@ -15,7 +15,12 @@ resources, and Ray refuses them when connecting.
 A driver whose cluster disappears (head node lost, network cut) is terminated by Ray's core
 worker after 60 s without the GCS, with a C++ log line; :class:`ClusterWatch` notices first
 (the head stops accepting connections) so the job can stop with one line and keep what it
-has written.
+has written. A driver joined through the GCS address (not ``ray://``) runs a core worker
+that can end the process sooner - when it touches the lost head's object store, say - with a
+hard exit that runs no Python; :func:`ray_session` then keeps an
+:func:`~affexp.exit_notice.exit_notice` so that the job still ends with one line. A Ray Client
+driver (``ray://``) has no core worker: losing the cluster is a Python error there, which
+the caller reports.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from affexp.errors import AffexpError, MissingExtraError
+from affexp.exit_notice import exit_notice
 
 log = logging.getLogger(__name__)
 
@@ -111,15 +117,28 @@ class ClusterWatch:
 
 @contextlib.contextmanager
 def ray_session(address: str | None, *, local_cpus: int, what: str,
-                init: Mapping[str, Any] | None = None) -> Iterator[ClusterWatch]:
+                init: Mapping[str, Any] | None = None, ended: str | None = None) -> Iterator[ClusterWatch]:
     """Ray initialised for the ``with`` block (joined, or started locally with ``local_cpus``)
     and shut down after it, unless it was already initialised (a job that runs as a Ray
-    task, or a caller's own ``ray.init``). Yields the watch on the head."""
+    task, or a caller's own ``ray.init``). Yields the watch on the head.
+
+    ``ended`` is the error printed (as ``affexp: error: ...``, ``{address}`` replaced by the
+    address joined) if Ray ends the process with a hard exit in the block while it is joined
+    to a running cluster through the GCS address."""
     ray = import_ray(what)
     if ray.is_initialized():
         yield _watch(ray, None)
         return
     target = resolve_address(address)
+    hard_exit = ended is not None and target is not None and "://" not in target
+    notice = exit_notice(f"affexp: error: {ended}".format(address=target)) if hard_exit else contextlib.nullcontext()
+    with notice, _joined(ray, target, local_cpus=local_cpus, what=what, init=init) as watch:
+        yield watch
+
+
+@contextlib.contextmanager
+def _joined(ray: Any, target: str | None, *, local_cpus: int, what: str,
+            init: Mapping[str, Any] | None) -> Iterator[ClusterWatch]:
     kwargs: dict[str, Any] = {"log_to_driver": False, "logging_level": logging.WARNING, **dict(init or {})}
     if target is None:
         kwargs.update(address="local", num_cpus=local_cpus, include_dashboard=False)

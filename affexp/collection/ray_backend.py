@@ -10,8 +10,10 @@ Losing a machine: a task whose node dies is run again by Ray on the nodes left (
 the same block). Losing the cluster: the head stops answering, :class:`ClusterWatch`
 notices within :data:`~affexp.cluster.LOST_AFTER_S` and the job stops with a one-line
 :class:`~affexp.cluster.ClusterLost`; the blocks already written stay, and running the job again resumes
-from them. An error a worker raises on purpose (an :class:`~affexp.errors.AffexpError`: a
-node without the simulator's plugin, say) is re-raised as it is.
+from them. (A driver joined through the head's GCS address may be ended by Ray itself before
+that, with a hard exit: its last line is then :data:`ENDED`.) An error a worker raises on
+purpose (an :class:`~affexp.errors.AffexpError`: a node without the simulator's plugin, say)
+is re-raised as it is.
 """
 
 from __future__ import annotations
@@ -34,6 +36,10 @@ log = logging.getLogger(__name__)
 MAX_RETRIES = 3
 #: How often the driver looks at the head while no chunk finishes (seconds).
 POLL_S = 1.0
+#: The job's last line if it dies without unwinding while joined to a cluster (Ray's own
+#: hard exit when the head goes, or a kill): see :func:`~affexp.cluster.ray_session`.
+ENDED = ("the job ended during the Ray collection at {address} (the cluster went away, or the process was killed); "
+         "run the same job again to resume from the blocks already written")
 
 
 def chunk_task(fn: Callable[[J], Any], job: J) -> tuple[str, Any]:
@@ -47,7 +53,7 @@ def run_on_ray(fn: Callable[[J], Any], jobs: Sequence[J], workers: int, address:
                land: Callable[[J, Any], R] | None = None) -> Iterator[R]:
     """Yield ``land(job, fn(job))`` (or ``fn(job)``) for every job as its task finishes."""
     ray = import_ray("collect.backend=ray")
-    with ray_session(address, local_cpus=workers, what="collect") as watch:
+    with ray_session(address, local_cpus=workers, what="collect", ended=ENDED) as watch:
         remote = ray.remote(chunk_task).options(num_cpus=1, max_retries=MAX_RETRIES, retry_exceptions=False,
                                               name=f"affexp.{getattr(fn, '__name__', 'chunk')}")
         cpus = ray.cluster_resources().get("CPU", 0)

@@ -5,10 +5,13 @@ The job joins the cluster the ways a user does (``RAY_ADDRESS``, ``ray://`` thro
 losing a worker node mid-collection (Ray redoes the lost chunks on the node left), stops
 with one line when the whole cluster goes and resumes from the blocks it kept; a two-job
 sweep runs as Ray tasks on both nodes, recorded as child runs of one MLflow parent, and a
-sweep job lost with its node is one line, a KILLED child run and a FAILED parent.
+sweep job lost with its node is one line, a KILLED child run and a FAILED parent. A job on
+the head's machine, joined through the GCS address, that Ray itself ends with a hard exit
+when the cluster goes still ends with one line of affexp's.
 
 The nodes are stopped by their process ids when the module ends, whatever happened; the
-last test checks that none of their processes is left.
+test of the lost cluster checks that none of their processes is left, and the last test
+starts a cluster of its own.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ from mlflow.tracking import MlflowClient
 
 pytest.importorskip("ray")
 
+from affexp.collection.ray_backend import ENDED  # noqa: E402
 from affexp.stages.cache import stage_lock  # noqa: E402
 from affexp.testing.ray_cluster import LocalRayCluster  # noqa: E402
 
@@ -139,7 +143,7 @@ def test_a_lost_worker_node_s_chunks_are_redone_on_the_node_left(cluster: LocalR
     assert code == 0, err[-3000:]
     assert "joined the Ray cluster at " + cluster.address + " (2 nodes, 2 CPUs)" in err
     assert "12 chunks on 1 Ray node" in err or "12 chunks on 2 Ray nodes" in err
-    assert "Traceback" not in err
+    assert "Traceback" not in err and "affexp: error:" not in err  # (nor the line of a job that died)
     assert _hash(out) == reference
     assert len(_blocks(tmp_path)) == 12
     # The cluster goes on with its head alone; a new node joins for the tests after this one.
@@ -261,3 +265,43 @@ def test_a_lost_cluster_stops_the_job_with_one_line_and_it_resumes(cluster: Loca
     client = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
     run = client.search_runs([client.get_experiment_by_name("affexp").experiment_id], order_by=["start_time DESC"])[0]
     assert run.data.metrics["collect/resumed_chunks"] == kept
+
+
+def test_a_driver_ended_by_ray_itself_when_the_cluster_goes_still_ends_with_one_line(reference: str,
+                                                                                       tmp_path: Path) -> None:
+    # A job on the head's machine joins through the GCS address `ray start --head` prints (not
+    # ray://). Ray's core worker in it ends the process with a hard exit, which runs no Python of
+    # the job, once the head is gone: at once when it touches the head's object store, else after
+    # gcs_rpc_server_reconnect_timeout_s without the GCS (60 s; 2 here, so always before affexp's
+    # own watch gives up at 10 s). The module's cluster is stopped by now: a head of its own.
+    env = _env(tmp_path, RAY_gcs_rpc_server_reconnect_timeout_s="2")
+    with LocalRayCluster(tmp_path / "cluster") as own:
+        head = own.start_head(num_cpus=2)
+        with Driver(tmp_path, [*COLLECT, "collect.backend=ray", f"collect.ray_address={own.address}"], env) as job:
+            job.wait_until(lambda: len(_blocks(tmp_path)) >= 1, "a first block")
+            own.kill(head)  # the whole cluster, the driver's own node with it
+            code, out, err = job.finish()
+    kept = len(_blocks(tmp_path))
+    assert code != 0
+    line = "affexp: error: " + ENDED.format(address=own.address)
+    lines = [text for text in err.splitlines() if text.strip()]
+    assert lines[-1] == line, err[-3000:]
+    assert [text for text in lines if text.startswith("affexp: error:")] == [line]
+    assert "Traceback" not in err
+    assert 1 <= kept < 12
+    # The watcher that printed the line has ended with it.
+    assert not [p for p in Path("/proc").glob("[0-9]*/cmdline") if line.encode() in _read(p)]
+
+    again = _affexp(tmp_path, [*COLLECT, "collect.backend=joblib"], env)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert _hash(again.stdout) == reference
+    client = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
+    run = client.search_runs([client.get_experiment_by_name("affexp").experiment_id], order_by=["start_time DESC"])[0]
+    assert run.data.metrics["collect/resumed_chunks"] == kept
+
+
+def _read(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except OSError:  # a process that ended meanwhile
+        return b""
