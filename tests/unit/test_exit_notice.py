@@ -29,10 +29,17 @@ print("left the block", flush=True)
 """
 
 
+def _interactive_sigint() -> None:
+    """In the child before exec: Ctrl-C as in a terminal. A test runner started in the
+    background (``cmd &``, as CI does) has SIGINT ignored, and an ignored signal stays
+    ignored across exec."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _job(how: str) -> subprocess.Popen[str]:
     # A process group of its own, as a command started from a shell's prompt.
     return subprocess.Popen([sys.executable, "-c", JOB, how], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
+                            text=True, start_new_session=True, preexec_fn=_interactive_sigint)
 
 
 @pytest.mark.parametrize("how", ["hard-exit", "killed"])
