@@ -1,11 +1,12 @@
 """Hydra multirun sweeps as one MLflow parent run with a child run per job.
 
-:class:`MlflowSweepCallback` is a Hydra ``Callback`` (configured in ``conf/config.yaml``
-under ``hydra.callbacks``). ``on_multirun_start`` creates the experiment and the parent
-run *before* the sweeper launches any job, so parallel jobs never race to create them on
-the SQLite store; the parent is tagged with the sweep directory, and every job - in this
-process, a joblib worker, a SLURM node - finds its parent through that tag
-(:func:`find_parent`). Any sweeper works: the basic one, ``hydra/sweeper=optuna``
+:class:`MlflowSweepCallback` is a Hydra ``Callback`` (``hydra/callbacks: mlflow_sweep`` in
+``conf/config.yaml``, its node in ``hydra_plugins/affexp_searchpath/sweep_callback.py``).
+``on_multirun_start`` creates the experiment and the parent run *before* the sweeper
+launches any job, so parallel jobs never race to create them on the SQLite store; the
+parent is tagged with the sweep directory, and every job - in this process, a joblib
+worker, a SLURM node - finds its parent through that tag (:func:`find_parent`). Any
+sweeper works: the basic one, ``hydra/sweeper=optuna``
 (``experiment=tune``), Ax, Nevergrad.
 
 * The parent is named ``sweep <the swept overrides>`` and carries the sweep definition as

@@ -20,6 +20,9 @@ defaults:
   - ablation: null
   - experiment: null
   - debug: null
+  # One MLflow parent run per sweep, a child run per job (affexp/sweeps.py; the callback's
+  # config is Hydra's own, hydra_plugins/affexp_searchpath/sweep_callback.py).
+  - override hydra/callbacks: mlflow_sweep
   - override hydra/job_logging: affexp
 
 # One seed drives DART, numpy and scikit-learn (every stage derives its own streams from it).
@@ -63,11 +66,3 @@ hydra:
   job:
     name: affexp      # the log file (affexp.log) and the help text say affexp, not the module name
     chdir: false
-  callbacks:
-    # One MLflow parent run per sweep, a child run per job (affexp/sweeps.py).
-    # The one _target_ in conf/, on purpose: Hydra builds its own callbacks from
-    # hydra.callbacks.<name>._target_ before any affexp code runs, so this hook of Hydra's
-    # (not an affexp component: nothing to choose, no entry point) cannot go through the
-    # registry. Every component is still selected by its registered name.
-    mlflow_sweep:
-      _target_: affexp.sweeps.MlflowSweepCallback

@@ -234,6 +234,17 @@ def test_a_sweep_job_lost_with_its_node_is_a_killed_child_run(cluster: LocalRayC
     assert parent.data.tags["sweep"] == "parent" and parent.info.status == "FAILED"
 
 
+def _resumes_with_joblib(tmp_path: Path, env: dict[str, str], reference: str, kept: int) -> None:
+    """The same job, run again without the cluster, collects only the rest: the reference
+    hash, with the ``kept`` blocks resumed."""
+    again = _affexp(tmp_path, [*COLLECT, "collect.backend=joblib"], env)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert _hash(again.stdout) == reference
+    client = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
+    run = client.search_runs([client.get_experiment_by_name("affexp").experiment_id], order_by=["start_time DESC"])[0]
+    assert run.data.metrics["collect/resumed_chunks"] == kept
+
+
 def test_a_lost_cluster_stops_the_job_with_one_line_and_it_resumes(cluster: LocalRayCluster, reference: str,
                                                                    tmp_path: Path) -> None:
     # A driver outside the cluster (Ray Client, ray://); Ray's 30 s of reconnect attempts shortened.
@@ -259,12 +270,7 @@ def test_a_lost_cluster_stops_the_job_with_one_line_and_it_resumes(cluster: Loca
                 and "Z" not in Path(f"/proc/{pid}/stat").read_text().split(")")[-1][:3]]
 
     # Later, without the cluster: the same job resumes from the kept blocks.
-    again = _affexp(tmp_path, [*COLLECT, "collect.backend=joblib"], env)
-    assert again.returncode == 0, again.stderr[-3000:]
-    assert _hash(again.stdout) == reference
-    client = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
-    run = client.search_runs([client.get_experiment_by_name("affexp").experiment_id], order_by=["start_time DESC"])[0]
-    assert run.data.metrics["collect/resumed_chunks"] == kept
+    _resumes_with_joblib(tmp_path, env, reference, kept)
 
 
 def test_a_driver_ended_by_ray_itself_when_the_cluster_goes_still_ends_with_one_line(reference: str,
@@ -292,12 +298,7 @@ def test_a_driver_ended_by_ray_itself_when_the_cluster_goes_still_ends_with_one_
     # The watcher that printed the line has ended with it.
     assert not [p for p in Path("/proc").glob("[0-9]*/cmdline") if line.encode() in _read(p)]
 
-    again = _affexp(tmp_path, [*COLLECT, "collect.backend=joblib"], env)
-    assert again.returncode == 0, again.stderr[-3000:]
-    assert _hash(again.stdout) == reference
-    client = MlflowClient(f"sqlite:///{tmp_path / 'runs' / 'mlflow.db'}")
-    run = client.search_runs([client.get_experiment_by_name("affexp").experiment_id], order_by=["start_time DESC"])[0]
-    assert run.data.metrics["collect/resumed_chunks"] == kept
+    _resumes_with_joblib(tmp_path, env, reference, kept)
 
 
 def _read(path: Path) -> bytes:
