@@ -117,10 +117,10 @@ def expand(space: SearchSpace, tree: SearchTree, parents: np.ndarray, states: np
             # A step predicted to change nothing does not complete a plan: it adds nothing to
             # the plan without it (which, if it satisfied the goal, was checked one step sooner).
             sat &= ~noop
-        if space.check is not None and sat.any():
             rows = np.flatnonzero(sat)
-            plans = [[model.actions[i] for i in tree.actions_of(int(parents[r]))] + [action] for r in rows]
-            sat[rows] = space.check.accept(plans)
+            if rows.size:
+                plans = [[model.actions[i] for i in tree.actions_of(int(parents[r]))] + [action] for r in rows]
+                sat[rows] = space.check.accept(plans)
         dist = goal.distance(nxt, nxt_eff, action, eids)
         err = goal.error(nxt, nxt_eff, action, eids)
         ids_l.append(tree.add(parents, a, eids, dist, err, sat))
