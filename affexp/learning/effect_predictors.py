@@ -25,6 +25,7 @@ elementwise extremes of every effect ``predict`` can return (informed planners p
 
 from __future__ import annotations
 
+import weakref
 from typing import Any
 
 import numpy as np
@@ -36,6 +37,11 @@ from affexp.errors import ConfigError
 
 #: Entities compared at once in the neighbour search (B x n distances per block).
 _BLOCK = 1024
+#: Each fitted neighbour predictor's standardised training inputs in float64, made once per
+#: process rather than at every query (the model keeps and saves them as float32, half the
+#: size; the distances are computed in float64 so that near-ties rank the same everywhere).
+#: A thesis-size action is 1 000 x 1 500 values: 12 MB here.
+_TRAIN64: "weakref.WeakKeyDictionary[Any, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
 #: Feature kinds that say *where* things are (``space: effect``): the grid's distances.
 DISTANCE_KINDS: tuple[str, ...] = ("scan.min", "scan.max", "scan.mean")
 SPACES: tuple[str, ...] = ("entity", "effect")
@@ -231,7 +237,10 @@ class NeighborEffects(BaseEstimator):
         k = min(int(self.n_neighbors if k is None else k), max(len(self.labels_), 1))
         out_i = np.full((len(X), k), -1, dtype=np.int64)
         out_d = np.full((len(X), k), np.inf)
-        train = self.train_.astype(np.float64)
+        cached = _TRAIN64.get(self)
+        if cached is None or cached[0] is not self.train_:   # first query, or fitted again
+            cached = _TRAIN64[self] = (self.train_, self.train_.astype(np.float64))
+        train = cached[1]
         for lo in range(0, len(X), _BLOCK):
             z = (X[lo:lo + _BLOCK] - self.mean_) * self.scale_
             d2 = (z * z).sum(axis=1)[:, None] - 2.0 * (z @ train.T) + self.train_sq_[None, :]

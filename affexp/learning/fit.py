@@ -92,7 +92,8 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
         timings[step] = timings.get(step, 0.0) + now - tick
         tick = now
 
-    counts = relevance.change_counts(effects, rows, layout.max_change, settings.change_threshold)
+    counts = relevance.change_counts(effects, rows, relevance.max_changes(layout, settings.relevance_max_change),
+                                     settings.change_threshold)
     rel_effect = relevance.relevant_features(counts, n, settings.instance_fraction)
     lap("relevant_effect")
 

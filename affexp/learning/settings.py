@@ -35,6 +35,7 @@ class LearnSettings:
     instance_fraction: float = 0.02
     group_weights: Mapping[str, float] = field(default_factory=lambda: {g: 1.0 for g in GROUPS})
     kind_weights: Mapping[str, float] = field(default_factory=dict)
+    relevance_max_change: Mapping[str, float] = field(default_factory=dict)
     null_effect: float | None = None
     min_class_size: int = 0
     instances_per_class: int | None = None
@@ -72,12 +73,17 @@ class LearnSettings:
         kinds = d.get("kind_weights") or {}
         if not isinstance(kinds, Mapping):
             raise ConfigError(f"learn.kind_weights must map feature kinds (scan.phi_hist, ...) to weights, got {kinds!r}")
+        rmc = d.get("relevance_max_change") or {}
+        if not isinstance(rmc, Mapping):
+            raise ConfigError(f"learn.relevance_max_change must map feature kinds (scan.min, ...) to metres or "
+                              f"units of the feature, got {rmc!r}")
         null = d.get("null_effect")
         out = cls(
             change_threshold=float(d.get("change_threshold", 0.02)),
             instance_fraction=float(d.get("instance_fraction", 0.02)),
             group_weights=weights,
             kind_weights={str(k): float(w) for k, w in kinds.items()},
+            relevance_max_change={str(k): float(v) for k, v in rmc.items()},
             null_effect=None if null is None else float(null),
             min_class_size=int(d.get("min_class_size", 0)),
             instances_per_class=None if d.get("instances_per_class") is None else int(d["instances_per_class"]),
@@ -99,6 +105,8 @@ class LearnSettings:
             raise ConfigError(f"learn.group_weights must be >= 0 with at least one > 0, got {dict(self.group_weights)}")
         if any(w < 0 for w in self.kind_weights.values()):
             raise ConfigError(f"learn.kind_weights must be >= 0, got {dict(self.kind_weights)}")
+        if any(not v > 0 for v in self.relevance_max_change.values()):
+            raise ConfigError(f"learn.relevance_max_change values must be > 0, got {dict(self.relevance_max_change)}")
         if self.null_effect is not None and not 0 <= self.null_effect < 1:
             raise ConfigError(f"learn.null_effect is null or a fraction in [0, 1), got {self.null_effect}")
         if self.instances_per_class is not None and self.instances_per_class < 1:
@@ -121,4 +129,5 @@ class LearnSettings:
         d = asdict(self)
         d["group_weights"] = dict(self.group_weights)
         d["kind_weights"] = dict(self.kind_weights)
+        d["relevance_max_change"] = dict(self.relevance_max_change)
         return d

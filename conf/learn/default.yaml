@@ -6,6 +6,10 @@
 change_threshold: 0.02
 # ... and it is relevant to an action when it changed in >= 2 % of that action's instances.
 instance_fraction: 0.02
+# Not in the thesis: the maximum change of whole feature kinds in that rule only, e.g.
+# {scan.min: 2.0} (metres). null: the layout's, i.e. the scanner's 8 m range for the
+# distance features, so a distance change counts from 16 cm on (the thesis' rule).
+relevance_max_change: null
 
 # 6.2.2: the clustering distance is sum_g w_g * ||d_g||^2 / n_g over the sensor groups,
 # each group normalised by its number of relevant features so the ~35 k scanner features

@@ -17,6 +17,7 @@ method:
 learn:
   prototype: mean
   kind_weights: {}
+  relevance_max_change: null
   null_effect: null
   min_class_size: 0
   instances_per_class: null

@@ -50,6 +50,22 @@ def test_rows_select_the_action_and_chunks_do_not_matter(layout, monkeypatch):
     assert small.tolist() == relevance.change_counts(e, rows, layout.max_change, 0.02).tolist() == [1, 0, 0, 2, 0, 550]
 
 
+def test_a_smaller_max_change_of_one_kind_makes_its_small_changes_count(layout):
+    """learn.relevance_max_change: scan.mean's 0.19 (1.9 % of 10) counts at a maximum of 5."""
+    e = hand_made()
+    e[:3, 1] = 0.19
+    limits = relevance.max_changes(layout, {"scan.mean": 5.0})
+    assert limits.tolist() == [5.0, 5.0, 5.0, 5.0, 1.0, 20.0]
+    assert relevance.change_counts(e, np.arange(100), layout.max_change, 0.02).tolist()[:4] == [2, 1, 0, 3]
+    assert relevance.change_counts(e, np.arange(100), limits, 0.02).tolist()[:4] == [2, 4, 50, 3]
+    assert relevance.max_changes(layout, None).tolist() == layout.max_change.tolist()
+    with pytest.raises(ConfigError, match=r"relevance_max_change: unknown feature 'scan\.min'.*scan\.mean"):
+        relevance.max_changes(layout, {"scan.min": 2.0})
+    with pytest.raises(ConfigError, match="relevance_max_change"):
+        LearnSettings.from_mapping({"relevance_max_change": {"scan.mean": 0.0}})
+    assert LearnSettings.from_mapping({"relevance_max_change": {"scan.mean": 2}}).relevance_max_change == {"scan.mean": 2.0}
+
+
 def test_min_changed_instances_rounds_up_and_needs_one():
     assert relevance.min_changed_instances(100, 0.02) == 2
     assert relevance.min_changed_instances(101, 0.02) == 3
