@@ -19,6 +19,13 @@ learn:
   min_class_size: 10
   instances_per_class: 30
   class_weight: balanced
+  # The 2 % relevance rule with 2 m (the 1.2 m area ahead and what five actions reach) as
+  # the distance features' maximum change instead of the scanner's 8 m range, so changes
+  # from 4 cm count instead of 16 cm: a box arriving under the magnet changes the nearest
+  # rows by 10-15 cm, and without these cells move-forward could never be predicted to
+  # bring anything there (multi-step lift and stack plans). Development set, seed 0:
+  # success 44.5 -> 52.0 %, right decisions 56.2 -> 60.8 % (docs/science.md).
+  relevance_max_change: {scan.min: 2.0, scan.max: 2.0, scan.mean: 2.0}
 execute:
   monitor: goal
 # The plan check (affexp/planning/plan_check.py): a plan counts only if at least 3 of its 5
