@@ -119,10 +119,12 @@ def learned(tmp_path_factory):
 
 def test_a_search_too_deep_for_memory_ends_at_its_budget(learned, tmp_path):
     """`planner.max_depth=100` used to be killed by the kernel's OOM killer: the search stops
-    at the planner's memory budget with a plan message, and the job ends normally."""
+    at the planner's memory budget with a plan message, and the job ends normally. A dozen
+    settings make a model whose trees can grow by as few as two nodes a level (most states
+    merge), so the depth asked for is far beyond what 16 MB hold (2 262 nodes)."""
     _, _, model = learned
     out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", "recording.enabled=false",
-                   "planner.max_depth=100", "planner.max_memory_mb=16"], tmp_path, timeout=300)
+                   "planner.max_depth=2000", "planner.max_memory_mb=16"], tmp_path, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "Traceback" not in out.stderr
     results = next(ln.split(": ", 1)[1] for ln in out.stdout.splitlines() if ln.startswith("results: "))
