@@ -74,9 +74,10 @@ class LearnSettings:
         if not isinstance(kinds, Mapping):
             raise ConfigError(f"learn.kind_weights must map feature kinds (scan.phi_hist, ...) to weights, got {kinds!r}")
         rmc = d.get("relevance_max_change") or {}
-        if not isinstance(rmc, Mapping):
-            raise ConfigError(f"learn.relevance_max_change must map feature kinds (scan.min, ...) to metres or "
-                              f"units of the feature, got {rmc!r}")
+        if not isinstance(rmc, Mapping) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                   for v in rmc.values()):
+            raise ConfigError(f"learn.relevance_max_change must map feature kinds (scan.min, ...) to numbers in the "
+                              f"feature's unit (metres for distances), got {rmc!r}")
         null = d.get("null_effect")
         out = cls(
             change_threshold=float(d.get("change_threshold", 0.02)),

@@ -63,7 +63,31 @@ def test_a_smaller_max_change_of_one_kind_makes_its_small_changes_count(layout):
         relevance.max_changes(layout, {"scan.min": 2.0})
     with pytest.raises(ConfigError, match="relevance_max_change"):
         LearnSettings.from_mapping({"relevance_max_change": {"scan.mean": 0.0}})
+    with pytest.raises(ConfigError, match="relevance_max_change must map feature kinds"):
+        LearnSettings.from_mapping({"relevance_max_change": {"scan.mean": "2 m"}})
     assert LearnSettings.from_mapping({"relevance_max_change": {"scan.mean": 2}}).relevance_max_change == {"scan.mean": 2.0}
+
+
+def test_a_learned_model_gets_the_small_changes_as_relevant_features():
+    """Through the learning stage: the distance kinds' smaller maximum adds features, never drops any."""
+    from affexp.learning.fit import fit_affordance_model
+    from affexp.testing.learning import synthetic_relations, thesis_layout
+
+    layout = thesis_layout(grid=8, bins=3)
+    d = synthetic_relations(layout, 20, seed=2)
+    common = dict(clusterer={"name": "kmeans", "n_clusters": 4}, classifier={"name": "svm"}, seed=0)
+    base = {"relieff": {"n_features": 30, "samples_per_class": 5}}
+    thesis = fit_affordance_model(d["entities"], d["effects"], d["actions"], layout, settings=base, **common)
+    near = fit_affordance_model(d["entities"], d["effects"], d["actions"], layout, **common,
+                                settings={**base, "relevance_max_change": {"scan.min": 0.5, "scan.mean": 0.5}})
+    grew = 0
+    for a in thesis.actions:
+        before, after = set(thesis[a].relevant_effect.tolist()), set(near[a].relevant_effect.tolist())
+        assert before <= after
+        added = sorted(after - before)
+        assert all(layout.name(i).startswith(("scan.min", "scan.mean")) for i in added)
+        grew += len(added)
+    assert grew > 0
 
 
 def test_min_changed_instances_rounds_up_and_needs_one():
