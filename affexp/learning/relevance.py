@@ -30,11 +30,10 @@ _ROWS_PER_CHUNK = 512
 
 def max_changes(layout: FeatureLayout, overrides: Mapping[str, float] | None = None) -> np.ndarray:
     """The layout's maximum change per feature, with the kinds in ``overrides`` (``{"scan.min":
-    2.0, ...}``) set to the given value; an unknown kind is a one-line error naming the kinds."""
+    2.0, ...}``, checked positive by :class:`~affexp.learning.settings.LearnSettings`) set to
+    the given value; an unknown kind is a one-line error naming the kinds."""
     out = np.array(layout.max_change, dtype=np.float64)
     for kind, value in (overrides or {}).items():
-        if not float(value) > 0:
-            raise ConfigError(f"learn.relevance_max_change[{kind}] must be positive, got {value!r}")
         try:
             out[layout.slice(kind)] = float(value)
         except ConfigError as err:

@@ -18,9 +18,8 @@ import argparse
 import numpy as np
 
 from affexp.learning import effect_predictors
-from affexp.learning.model import AffordanceModel
 from bench_planning import peak_rss_mb
-from bench_plan_check import find_model
+from bench_plan_check import load_model
 from timing import best_of
 
 
@@ -39,9 +38,7 @@ def main() -> None:
     parser.add_argument("--model")
     parser.add_argument("--repeats", type=int, default=50)
     args = parser.parse_args()
-    path = find_model(args.model)
-    model = AffordanceModel.load(path)
-    print(f"model {path} ({model.hash})")
+    model = load_model(args.model)
     rng = np.random.default_rng(0)
     kept = 0
     print(f"{'action':13s} {'train':>11s} {'batch':>5s} {'per call':>9s} {'cached':>9s} ratio  same")

@@ -41,6 +41,14 @@ def find_model(path: str | None) -> Path:
                      "'stages=[collect,learn]' (the default method) first, or pass --model")
 
 
+def load_model(path: str | None) -> AffordanceModel:
+    """The ``--model`` (or newest neighbour) model, loaded and named on stdout."""
+    found = find_model(path)
+    model = AffordanceModel.load(found)
+    print(f"model {found} ({model.hash})")
+    return model
+
+
 def naive_agreement(check: NeighborRollouts, plan: list[str]) -> float:
     """Each replay of ``plan`` alone, one entity per model call."""
     hits = 0
@@ -59,9 +67,7 @@ def main() -> None:
     ap.add_argument("--model")
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
-    path = find_model(args.model)
-    model = AffordanceModel.load(path)
-    print(f"model {path} ({model.hash})")
+    model = load_model(args.model)
     scenes = sample_entities(model.layout)
     plain, checked = BreadthFirstSearch(), BreadthFirstSearch(min_agreement=0.6)
     totals = {"plain": 0.0, "checked": 0.0}
