@@ -61,6 +61,13 @@ def flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
+def metric_key(name: str) -> str:
+    """An MLflow metric name for ``name``: MLflow allows neither spaces here nor ``+``, so a
+    space becomes ``_`` and a sequence behaviour's ``+`` becomes ``_then_``
+    (``accuracy/turn-left_then_move-forward``)."""
+    return name.replace(" ", "_").replace("+", "_then_")
+
+
 class Tracker:
     """Logs to one MLflow run through ``MlflowClient`` (or nowhere, when disabled)."""
 
@@ -128,7 +135,7 @@ class Tracker:
         from mlflow.entities import Metric
 
         now = int(time.time() * 1000)
-        items = [Metric(f"{prefix}{k}".replace(" ", "_"), _metric_value(v), now, int(step))
+        items = [Metric(metric_key(f"{prefix}{k}"), _metric_value(v), now, int(step))
                  for k, steps in series.items() for step, v in steps.items()
                  if v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))]
         for i in range(0, len(items), 1000):

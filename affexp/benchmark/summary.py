@@ -22,6 +22,8 @@ import statistics
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+from affexp.execution.report import atomic_length
+
 Z95 = 1.959963984540054
 
 
@@ -61,7 +63,7 @@ def goal_metrics(rows: Sequence[Mapping[str, Any]]) -> dict[str, float]:
     out["success_replan"] = k2 / len(pos) if pos else math.nan
     out["plan_found"] = sum(r["plan_found"] for r in pos) / len(pos) if pos else math.nan
     out["false_plans"] = sum(r["plan_found"] for r in neg) / len(neg) if neg else math.nan
-    extra = [len(r["plan"]) - r["meta"]["benchmark"]["witness_length"] for r in pos if r["plan_found"]]
+    extra = [atomic_length(r["plan"]) - r["meta"]["benchmark"]["witness_length"] for r in pos if r["plan_found"]]
     out["extra_steps"] = float(statistics.median(extra)) if extra else math.nan
     executed = [r for r in rows if r.get("executed")]
     out["noop_plans"] = float(sum(bool(r.get("noop_steps")) for r in executed))

@@ -16,6 +16,12 @@ draws each setting as:
   under the magnet with ``loaded_under_magnet`` (so dropping meets boxes, spheres and the
   floor alike).
 
+``sequences`` (sequence behaviours such as ``turn-left+move-forward``,
+:mod:`affexp.simulators.behaviours`) are tried in every setting after the atomic actions,
+and the ``one_action`` placement then also puts objects where one of them would bring the
+object under the magnet. With none (the default) the draws are exactly those of a sampler
+without the key.
+
 Sizes, masses and the area are the same ranges as ``single_object`` (the world does not
 change, only where the robot tries its actions). Like every sampler it is a pure function
 of the generator it is given (draws in a fixed order, whatever their outcome).
@@ -33,6 +39,7 @@ import numpy as np
 from affexp.collection.sampler import Area, _range
 from affexp.errors import ConfigError
 from affexp.simulators import placement
+from affexp.simulators.behaviours import atomic, check_sequences
 from affexp.simulators.spec import RobotSpec
 from affexp.types import Scene, SceneObject
 
@@ -75,6 +82,7 @@ class CoverageSampler:
     load_size: tuple[tuple[float, float], ...]
     load_mass: tuple[float, float]
     max_resample: int
+    sequences: tuple[str, ...] = ()
     robot: RobotSpec = RobotSpec()
 
     @classmethod
@@ -82,7 +90,8 @@ class CoverageSampler:
         d = {k: v for k, v in dict(d).items() if k != "name"}
         known = {"n_objects", "p_box", "placement", "p_crane_loaded", "loaded_under_magnet", "magnet_yaw_deg",
                  "area", "box", "sphere", "crane_load", "max_resample"}
-        extra, missing = set(d) - known, known - set(d)
+        optional = {"sequences"}
+        extra, missing = set(d) - known - optional, known - set(d)
         if extra or missing:
             raise ConfigError(f"collect.sampler (coverage): unknown key(s) {sorted(extra)}, missing {sorted(missing)}; "
                               f"see conf/collect/sampler/coverage.yaml")
@@ -107,6 +116,7 @@ class CoverageSampler:
             load_size=sizes(d["crane_load"], "crane_load"),
             load_mass=_range(d["crane_load"]["mass"], "crane_load.mass", positive=True),
             max_resample=int(d["max_resample"]),
+            sequences=check_sequences(d.get("sequences") or (), "collect.sampler.sequences", _ONE_ACTION),
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -123,12 +133,13 @@ class CoverageSampler:
         x, y, free_yaw = self.area.sample(rng)
         rel_yaw = math.radians(float(rng.uniform(-self.magnet_yaw_deg, self.magnet_yaw_deg)))
         along, lateral = float(rng.uniform(0.0, 0.02)), float(rng.uniform(-0.015, 0.015))
-        which = _ONE_ACTION[int(rng.integers(len(_ONE_ACTION)))]
+        starts = _ONE_ACTION + self.sequences
+        which = starts[int(rng.integers(len(starts)))]
         box = u_shape < self.p_box
         if where == "area":
             return SceneObject("box", size, (x, y), yaw=free_yaw, mass=box_mass) if box \
                 else SceneObject("sphere", (diameter,), (x, y), mass=sphere_mass)
-        pose = placement.START if where == "magnet" else placement.step(placement.START, which, self.robot)
+        pose = placement.START if where == "magnet" else placement.poses(atomic(which), self.robot)[-1]
         half = placement.half_extent(size[0], size[1], rel_yaw) if box else diameter / 2
         at = placement.under_magnet(pose, self.robot, half, along, lateral)
         return SceneObject("box", size, at, yaw=pose[2] + rel_yaw, mass=box_mass) if box \

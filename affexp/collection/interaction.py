@@ -18,6 +18,7 @@ from affexp.collection.sampler import SamplerConfig, sample_scene, setting_strea
 from affexp.data.records import InstanceRecord, SettingRecord, as_features, effect_of, stored_observation
 from affexp.errors import ConfigError
 from affexp.protocols import FeatureExtractor, Simulator
+from affexp.simulators.behaviours import perform
 from affexp.types import Observation, Scene
 
 
@@ -72,6 +73,12 @@ def build_setting(sim: Simulator, sampler: SamplerConfig, seed: int, index: int,
                       f"(last: {last}); widen collect.sampler.area, shrink object sizes or raise max_resample")
 
 
+def tried_actions(sim: Simulator, sampler: object) -> tuple[str, ...]:
+    """What every setting tries: the simulator's actions, then the sampler's sequence
+    behaviours (``collect.sampler.sequences``; none for samplers without the key)."""
+    return tuple(sim.actions) + tuple(getattr(sampler, "sequences", ()))
+
+
 def interact(sim: Simulator, sampler: SamplerConfig, seed: int, index: int, actions: Sequence[str],
              timings: Timings) -> RawSetting:
     """Run setting ``index``: reset, perceive once, then restore-act-perceive per action."""
@@ -87,7 +94,7 @@ def interact(sim: Simulator, sampler: SamplerConfig, seed: int, index: int, acti
     for action in actions:
         t0 = time.perf_counter()
         sim.restore_state(state)
-        gt = sim.act(action)
+        gt = perform(sim, action)
         t1 = time.perf_counter()
         timings.physics += t1 - t0
         if gt.unstable:

@@ -14,6 +14,7 @@ from typing import Any
 
 from affexp.data.dataset import Dataset
 from affexp.recording import Recorder
+from affexp.simulators.behaviours import perform
 
 
 def record_interactions(dataset: Dataset, simulator_cfg: Mapping[str, Any], recorder: Recorder, count: int) -> int:
@@ -38,7 +39,7 @@ def record_interactions(dataset: Dataset, simulator_cfg: Mapping[str, Any], reco
             sim.reset(dataset.scenes[s], seed=int(dataset.sim_seeds[s]))
             sim.restore_state(sim.save_state())  # as in collection: every action starts from a restore
             sim.set_recorder(replay)
-            sim.act(action)
+            perform(sim, action)
             recorder.set_time("interaction", sequence=i)
             recorder.log_observation(after, prefix="collect/after")
         recorder.reset_time()  # later stages' data must not carry the last interaction's index

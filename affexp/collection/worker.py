@@ -20,12 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from affexp.collection.interaction import Timings, build_setting, extract, interact
+from affexp.collection.interaction import Timings, build_setting, extract, interact, tried_actions
 from affexp.collection.sampler import SamplerConfig, build_sampler
 from affexp.data import arrays
 from affexp.data.blocks import BlockData, instance_slots, read_block_record, write_block
 from affexp.data.packed import PackedBlock, pack_block, unpack_block
 from affexp.data.records import FEATURE_DTYPE, as_features, effect_of, ranges_from_codes
+from affexp.simulators.behaviours import perform
 from affexp.types import Observation
 
 
@@ -119,7 +120,7 @@ def _run_chunk(job: ChunkJob, pack: bool) -> tuple[ChunkResult, PackedBlock | No
             _physics_only(sim, sampler, job, result)
             result.seconds, result.cpu_seconds = time.perf_counter() - start, time.process_time() - cpu
             return result, None
-        actions = tuple(sim.actions)
+        actions = tried_actions(sim, sampler)
         settings = [interact(sim, sampler, job.seed, i, actions, result.timings)
                     for i in range(job.first, job.first + job.count)]
     finally:
@@ -154,9 +155,9 @@ def _physics_only(sim: Any, sampler: SamplerConfig, job: ChunkJob, result: Chunk
         build_setting(sim, sampler, job.seed, i, result.timings)
         t = time.perf_counter()
         state = sim.save_state()
-        for action in sim.actions:
+        for action in tried_actions(sim, sampler):
             sim.restore_state(state)
-            gt = sim.act(action)
+            gt = perform(sim, action)
             key = "dropped" if gt.unstable else "instances"
             getattr(result, key)[action] = getattr(result, key).get(action, 0) + 1
         result.timings.physics += time.perf_counter() - t

@@ -25,6 +25,7 @@ from affexp.execution.monitor import Detection, Monitor
 from affexp.execution.outcomes import Execution
 from affexp.execution.recording import ExecutionRecorder
 from affexp.protocols import FeatureExtractor, Predictor, Simulator
+from affexp.simulators.behaviours import perform
 from affexp.types import GroundTruth, Plan
 
 #: ``replanner(entity, achieved_effect) -> Plan``: plan from the perceived entity, knowing
@@ -126,7 +127,7 @@ class Executor:
         for k in range(first, len(plan.steps)):
             step = plan.steps[k]
             t = time.perf_counter()
-            gt = self.simulator.act(step.action)
+            gt = perform(self.simulator, step.action)
             if gt.unstable:
                 result.steps.append(StepRecord(index, k, step.action, int(step.effect_id), "failed", gt,
                                                time.perf_counter() - t))

@@ -15,8 +15,19 @@ ACTION_LETTERS: dict[str, str] = {"move-forward": "F", "turn-left": "L", "turn-r
 
 
 def plan_code(actions: Sequence[str]) -> str:
-    """``["turn-left", "move-forward"]`` -> ``"LF"``; unknown actions keep their name in brackets."""
-    return "".join(ACTION_LETTERS.get(a, f"[{a}]") for a in actions)
+    """``["turn-left", "move-forward"]`` -> ``"LF"``; a sequence behaviour in parentheses
+    (``["turn-left+move-forward", "lift"]`` -> ``"(LF)U"``); unknown actions keep their name
+    in brackets."""
+    def code(a: str) -> str:
+        if "+" in a:
+            return "(" + plan_code(a.split("+")) + ")"
+        return ACTION_LETTERS.get(a, f"[{a}]")
+    return "".join(code(a) for a in actions)
+
+
+def atomic_length(actions: Sequence[str]) -> int:
+    """How many atomic actions a plan runs (a sequence behaviour counts each of its actions)."""
+    return sum(len(str(a).split("+")) for a in actions)
 
 
 def failed(r: Mapping[str, Any]) -> bool:
@@ -121,7 +132,7 @@ def step_metrics(results: Sequence[Mapping[str, Any]]) -> dict[str, dict[int, fl
         found = bool(r["plan_found"])
         values = {
             "plan_found": float(found),
-            "plan_length": float(len(r.get("plan") or [])) if found else nan,
+            "plan_length": float(atomic_length(r.get("plan") or [])) if found else nan,
             "nodes_expanded": float(r.get("nodes_expanded") or 0),
             "goal_distance": r["goal_distance"] if found and r.get("goal_distance") is not None else nan,
             "executed": float(bool(r.get("executed"))),

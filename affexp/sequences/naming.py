@@ -19,17 +19,19 @@ MACRO_PREFIX = "macro:"
 
 def behaviour_name(actions: Sequence[str] | str) -> str:
     """``["turn-left", "move-forward"]`` -> ``"turn-left+move-forward"``; a name (or macro name) is
-    returned as its plain behaviour name."""
+    returned as its plain behaviour name, and a sequence behaviour in the list as its actions
+    (``["turn-left+move-forward", "lift"]`` -> ``"turn-left+move-forward+lift"``)."""
     if isinstance(actions, str):
         return SEPARATOR.join(parse_behaviour(actions))
     actions = [str(a) for a in actions]
     if not actions:
         raise ConfigError("an action sequence needs at least one action; an empty plan has no behaviour name")
-    bad = [a for a in actions if not a or SEPARATOR in a or a.startswith(MACRO_PREFIX)]
+    bad = [a for a in actions if not a or a.startswith(MACRO_PREFIX)]
     if bad:
-        raise ConfigError(f"action names in a sequence must be atomic (no '{SEPARATOR}', no '{MACRO_PREFIX}'), "
+        raise ConfigError(f"action names in a sequence must be actions or sequence behaviours (no '{MACRO_PREFIX}'), "
                           f"got {bad}; expand macros first")
-    return SEPARATOR.join(actions)
+    # a sequence behaviour in a sequence (collect.sampler.sequences) stands for its actions
+    return SEPARATOR.join(p for a in actions for p in parse_behaviour(a))
 
 
 def parse_behaviour(name: str) -> tuple[str, ...]:

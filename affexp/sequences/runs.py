@@ -22,6 +22,7 @@ from affexp.execution.outcomes import Execution, SuccessCriteria, judge
 from affexp.execution.results import final_state
 from affexp.protocols import FeatureExtractor, Simulator
 from affexp.sequences.instances import SequenceInstance
+from affexp.simulators.behaviours import perform
 from affexp.simulators.spec import RobotSpec
 from affexp.types import GroundTruth, Observation, Scene
 
@@ -57,7 +58,7 @@ def run_sequence(sim: Simulator, extractor: FeatureExtractor, scene: Scene, seed
     done: list[str] = []
     truths: list[GroundTruth] = []
     for a in actions:
-        gt = sim.act(a)
+        gt = perform(sim, a)
         done.append(a)
         truths.append(gt)
         if gt.unstable:

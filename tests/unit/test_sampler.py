@@ -204,3 +204,43 @@ def test_coverage_settings_are_seeded_and_put_objects_where_the_magnet_meets_the
     assert 0.2 < len(loaded) / len(a) < 0.4
     stacks = [x for x in loaded if x.objects and x.objects[0].shape == "box" and math.hypot(*x.objects[0].position) < 0.45]
     assert len(stacks) >= 0.15 * len(loaded)                  # drop meets a box under the magnet
+
+
+# ------------------------------------------------- sequence behaviours (collect.sampler.sequences)
+SEQUENCES = ["turn-left+move-forward", "move-forward+move-forward"]
+
+
+def test_without_sequences_the_coverage_draws_are_unchanged_and_bad_names_are_one_line_errors() -> None:
+    plain, empty = coverage(), coverage(sequences=[])
+    assert [plain.sample(setting_streams(3, i)[0]).to_json() for i in range(50)] == \
+        [empty.sample(setting_streams(3, i)[0]).to_json() for i in range(50)]
+    for bad, message in [(["lift+move-forward"], "must be two or more of move-forward, turn-left, turn-right"),
+                         (["move-forward"], "must be two or more of"),
+                         (["turn-left+move-forward"] * 2, "lists 'turn-left\\+move-forward' twice"),
+                         ("turn-left+move-forward", "must be a list of sequences")]:
+        with pytest.raises(ConfigError, match=message):
+            coverage(sequences=bad)
+
+
+def test_a_sequence_is_tried_in_every_setting_and_brings_its_placed_box_under_the_magnet() -> None:
+    """The one_action placement for a sequence puts the box where running the whole sequence
+    leaves it under the magnet: lifting after the sequence lifts it, in the kinematic world."""
+    from affexp.simulators.behaviours import perform
+    from affexp.simulators.kinematic import KinematicSimulator
+
+    s = coverage(sequences=SEQUENCES, placement={"area": 0.0, "magnet": 0.0, "one_action": 1.0},
+                 n_objects={"none": 0, "one": 1, "two": 0}, p_box=1.0, p_crane_loaded=0.0)
+    sim = KinematicSimulator(scanner={"rows": 10, "cols": 10})
+    lifted = {name: [] for name in ("move-forward", "turn-left", "turn-right", *SEQUENCES)}
+    for i in range(60):
+        out = interact(sim, s, 0, i, ("move-forward", *SEQUENCES), Timings())
+        assert [a for a, _, _ in out.afters] == ["move-forward", *SEQUENCES]
+        for name in lifted:
+            sim.reset(out.scene)
+            perform(sim, name)
+            lifted[name].append(perform(sim, "lift").held is not None)
+    # each box was placed for one of the starts (a box placed for a bare turn overlaps the
+    # body at the start and is drawn again, so few remain): that start lifts it
+    counts = {k: sum(v) for k, v in lifted.items()}
+    assert counts["move-forward"] >= 10 and all(counts[q] >= 10 for q in SEQUENCES), counts
+    assert sum(counts.values()) >= 55, counts

@@ -37,8 +37,10 @@ def test_naming_round_trip():
     assert is_macro("macro:lift+move-forward") and not is_macro("lift")
     with pytest.raises(ConfigError, match="at least one action"):
         behaviour_name([])
-    with pytest.raises(ConfigError, match="atomic"):
+    with pytest.raises(ConfigError, match="expand macros first"):
         behaviour_name(["macro:lift+drop", "drop"])
+    # a collected sequence behaviour in a plan stands for its actions
+    assert behaviour_name(["turn-left+move-forward", "lift"]) == "turn-left+move-forward+lift"
 
 
 def test_executed_plans_are_written_as_instances(tmp_path):

@@ -10,12 +10,13 @@ from affexp.tracking import Tracker, ui_hint
 def test_absent_values_are_nan_and_steps_are_kept(tmp_path):
     uri = f"sqlite:///{tmp_path / 'mlflow.db'}"
     t = Tracker.start(uri, "t")
-    t.log_metrics({"a": 1, "b": None, "c": float("inf"), "d": "text", "e": True}, prefix="s/")
+    t.log_metrics({"a": 1, "b": None, "c": float("inf"), "d": "text", "e": True,
+                   "accuracy": {"turn-left+move-forward": 0.5}}, prefix="s/")
     t.log_steps({"seq": {0: 1.0, 1: None, 2: 3.0}}, prefix="s/")
     t.end()
     client = MlflowClient(uri)
     m = client.get_run(t.run_id).data.metrics
-    assert set(m) == {"s/a", "s/b", "s/c", "s/seq"}
+    assert set(m) == {"s/a", "s/b", "s/c", "s/seq", "s/accuracy.turn-left_then_move-forward"}
     assert m["s/a"] == 1 and math.isnan(m["s/b"]) and math.isnan(m["s/c"])
     hist = sorted((x.step, x.value) for x in client.get_metric_history(t.run_id, "s/seq"))
     assert [s for s, _ in hist] == [0, 1, 2] and math.isnan(hist[1][1]) and hist[2][1] == 3.0

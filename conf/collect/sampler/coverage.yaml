@@ -15,6 +15,13 @@ p_box: 0.5
 # right, chosen uniformly - would bring it under the magnet, so that the entity a planner
 # predicts after that action has been seen as a real start.
 placement: {area: 0.5, magnet: 0.25, one_action: 0.25}
+# Sequence behaviours tried in every setting after the five actions, each as one relation
+# instance (entity, sequence, effect of the whole sequence; affexp/simulators/behaviours.py,
+# thesis 4.3), e.g. [turn-left+move-forward, move-forward+move-forward]. They are learned like
+# actions and planned with in one step, so the planner predicts their effect from a real
+# entity instead of chaining predictions. The one_action placement then also puts objects
+# where a sequence brings them under the magnet. [] tries the five actions only.
+sequences: []
 # A box hangs from the crane (drop has something to drop) ...
 p_crane_loaded: 0.30
 # ... and then the first object goes under the magnet with this probability, so that drop
