@@ -99,7 +99,15 @@ class CollectConfig:
                                  f" ({MAX_WORKERS_PER_CPU} x the {cpus} CPU cores of this machine) for backend=joblib"),
                   backend=str(backend), record_interactions=_count(d, "record_interactions", 0),
                   sampler=dict(d["sampler"]), ray_address=d.get("ray_address"), max_settings=cap)
-        build_sampler(cfg.sampler)  # fail here, not in a worker
+        sampler = build_sampler(cfg.sampler)  # fail here, not in a worker
+        # The budget counts instances at the five actions' rate: each sequence behaviour adds
+        # one instance (and one stored scan pair) per setting, like an action.
+        per_setting = 5 + len(getattr(sampler, "sequences", ()))
+        if cfg.settings * per_setting > cap * 5:
+            raise ConfigError(f"collect.settings={cfg.settings} with {per_setting} actions and sequences per setting "
+                              f"is {cfg.settings * per_setting} instances, above the budget of {cap * 5} "
+                              f"(collect.max_settings={cap} x 5 actions); collect fewer settings or sequences, "
+                              f"or raise collect.max_settings")
         return cfg
 
 
@@ -113,7 +121,9 @@ def collect_settings_hash_parts(settings: Mapping[str, Any], simulator_cfg: Mapp
                                 features_cfg: Mapping[str, Any], seed: int) -> dict[str, Any]:
     """What identifies a collected dataset: pass it to ``stage_dir(cache_dir, "collect", ...)``."""
     cfg = CollectConfig.from_config(settings)
-    return {"format": FORMAT, "seed": check_seed(seed), "settings": cfg.settings, "sampler": cfg.sampler,
+    # No sequences is the sampler as it was before the key existed: the same data, the same key.
+    sampler = {k: v for k, v in cfg.sampler.items() if not (k == "sequences" and not v)}
+    return {"format": FORMAT, "seed": check_seed(seed), "settings": cfg.settings, "sampler": sampler,
             "simulator": plain(simulator_cfg), "features": plain(features_cfg)}
 
 

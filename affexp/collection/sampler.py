@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from affexp.errors import ConfigError
+from affexp.simulators.behaviours import check_sequences
 from affexp.types import Scene, SceneObject
 
 
@@ -76,15 +77,17 @@ class SamplerConfig:
     load_size: tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
     load_mass: tuple[float, float]
     max_resample: int
+    #: Sequence behaviours tried in every setting after the atomic actions (affexp.simulators.behaviours).
+    sequences: tuple[str, ...] = ()
 
     @classmethod
     def from_config(cls, d: Mapping[str, Any]) -> "SamplerConfig":
         d = {k: v for k, v in dict(d).items() if k != "name"}
         known = {"p_box", "p_sphere", "p_empty", "p_under_magnet", "p_crane_loaded", "area", "magnet_zone",
                  "box", "sphere", "crane_load", "max_resample"}
-        missing, extra = known - set(d), set(d) - known
+        missing, extra = known - set(d), set(d) - known - {"sequences"}
         if extra:
-            raise ConfigError(f"unknown key(s) {sorted(extra)} in collect.sampler; known: {sorted(known)}")
+            raise ConfigError(f"unknown key(s) {sorted(extra)} in collect.sampler; known: {sorted(known | {'sequences'})}")
         if missing:
             raise ConfigError(f"collect.sampler is missing {sorted(missing)}; see conf/collect/default.yaml")
         probs = {k: float(d[k]) for k in ("p_box", "p_sphere", "p_empty", "p_under_magnet", "p_crane_loaded")}
@@ -111,6 +114,7 @@ class SamplerConfig:
             load_size=sizes(d["crane_load"], "crane_load"),  # type: ignore[arg-type]
             load_mass=_range(d["crane_load"]["mass"], "crane_load.mass", positive=True),
             max_resample=int(d["max_resample"]),
+            sequences=check_sequences(d.get("sequences") or (), "collect.sampler.sequences"),
         )
 
     def to_dict(self) -> dict[str, Any]:

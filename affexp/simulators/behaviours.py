@@ -32,6 +32,11 @@ def atomic(action: str) -> tuple[str, ...]:
     return parse_behaviour(action) if is_sequence(action) else (str(action),)
 
 
+def expand(actions: Iterable[str]) -> list[str]:
+    """A plan's actions with every sequence behaviour replaced by its atomic actions."""
+    return [a for action in actions for a in atomic(action)]
+
+
 def perform(sim: Simulator, action: str) -> GroundTruth:
     """Run ``action`` (atomic, or a sequence behaviour) on ``sim``; the ground truth after it
     (for a sequence: after its last action, or after the first one that went unstable)."""

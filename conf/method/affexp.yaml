@@ -26,6 +26,17 @@ learn:
   # bring anything there (multi-step lift and stack plans). Development set, seed 0:
   # success 44.5 -> 52.0 %, right decisions 56.2 -> 60.8 % (docs/science.md).
   relevance_max_change: {scan.min: 2.0, scan.max: 2.0, scan.mean: 2.0}
+collect:
+  sampler:
+    # Three sequence behaviours tried in every setting besides the five actions, learned and
+    # planned with as actions of their own (thesis 4.3; affexp/simulators/behaviours.py): two
+    # moves forward, and a turn then a move (the approach shape of figure 7.2). A plan's effect
+    # after "turn, then forward" is then predicted from the real entity in one step instead of
+    # from a predicted one, which drifts off the data. Development set, seed 0: success
+    # 52.0 -> 64.0 %, right decisions 60.8 -> 70.0 %; lift and stack scenes that need two or
+    # more moves first 0 -> 22 of 47 (docs/science.md). Costs 2.2x the collection's simulated
+    # actions (11 instead of 5 a setting) and 8 instead of 5 actions to learn and search.
+    sequences: [move-forward+move-forward, turn-left+move-forward, turn-right+move-forward]
 execute:
   monitor: goal
 # The plan check (affexp/planning/plan_check.py): a plan counts only if at least 3 of its 5

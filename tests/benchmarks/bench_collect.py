@@ -1,7 +1,9 @@
 """Collection throughput: 1 vs 2 workers, the thesis-size run, and the physics-only floor.
 
 Run: ``.venv/bin/python tests/benchmarks/bench_collect.py [--simulator dart|kinematic]
-[--scanner-backend dart|analytic] [--settings 1000] [--probe 100] [--skip-thesis]``.
+[--scanner-backend dart|analytic] [--settings 1000] [--probe 100] [--skip-thesis]
+[--sequences default|none|a+b,c+d]``; ``--sequences`` sets ``collect.sampler.sequences``
+(``default``: method=affexp's three, ``none``: the five actions only).
 
 Prints, at the default 180 x 180 scanner and 30 x 30 grid features (35 103):
 
@@ -63,6 +65,11 @@ def configs(args: argparse.Namespace) -> tuple[dict, dict, dict]:
     else:
         sim = yaml.safe_load((ROOT / "conf/simulator/kinematic.yaml").read_text())
     features = yaml.safe_load((ROOT / "conf/features/range_grid.yaml").read_text())
+    if args.sequences == "default":
+        method = yaml.safe_load((ROOT / "conf/method/affexp.yaml").read_text())
+        collect_cfg["sampler"]["sequences"] = method["collect"]["sampler"]["sequences"]
+    elif args.sequences != "none":
+        collect_cfg["sampler"]["sequences"] = args.sequences.split(",")
     return collect_cfg, sim, features
 
 
@@ -125,12 +132,14 @@ def main() -> None:
     p.add_argument("--probe", type=int, default=100)
     p.add_argument("--chunk-size", type=int, default=25)
     p.add_argument("--skip-thesis", action="store_true")
+    p.add_argument("--sequences", default="default")
     args = p.parse_args()
     collect_cfg, sim, features = configs(args)
     tmp = Path(tempfile.mkdtemp(prefix="bench_collect_"))
     label = args.simulator + (f" ({args.scanner_backend} scanner)" if args.simulator == "dart" else "")
     print(f"simulator {label}, scanner {sim['scanner'].get('rows', 180)} x {sim['scanner'].get('cols', 180)}, "
-          f"grid {features['grid']}, chunk_size {args.chunk_size}")
+          f"grid {features['grid']}, chunk_size {args.chunk_size}, "
+          f"sequences {collect_cfg['sampler'].get('sequences') or 'none'}")
     warm_up((sim, features))
     pids = set(run_jobs(warm_up, [(sim, features)] * 2, backend="joblib", workers=2))
     print(f"load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores "
@@ -148,7 +157,8 @@ def main() -> None:
                                                     probe_chunk)
         print(f"  physics only, 2 workers: {floor_n / floor_t:7.1f} instances/s ({floor_t:.1f} s)")
         print(f"  CPU per instance (immune to other jobs): collection {1e3 * two['worker_cpu_seconds'] / two['n']:.1f} ms,"
-              f" physics only {1e3 * floor_cpu / floor_n:.1f} ms")
+              f" physics only {1e3 * floor_cpu / floor_n:.1f} ms; per setting "
+              f"{1e3 * two['worker_cpu_seconds'] / args.probe:.0f} ms, {two['disk_mb'] / args.probe:.2f} MB on disk")
         if not args.skip_thesis:
             big = timed_collect(tmp / "thesis", collect_cfg, sim, features, args.settings, 2, args.chunk_size)
             floor_t, floor_n, floor_cpu = physics_floor(tmp / "floor2", collect_cfg, sim, features, args.settings, 2,

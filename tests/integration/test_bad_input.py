@@ -82,6 +82,9 @@ CONFIG_MISTAKES = [
     # chunk plan until the kernel killed it; `true` collected one setting).
     (["collect.settings=1000000000000"], ["collect.settings=1000000000000 is above 100000", "collect.max_settings"]),
     (["collect.settings=true"], ["collect.settings must be an integer", "True"]),
+    (["collect.settings=90000", "collect.sampler.sequences=[move-forward+move-forward,turn-left+move-forward]"],
+     ["collect.settings=90000 with 7 actions and sequences per setting is 630000 instances", "collect.max_settings"]),
+    (["collect.sampler.sequences=[lift+fly]"], ["collect.sampler.sequences: 'lift+fly' must be two or more of"]),
     (["collect.workers=100000"], ["collect.workers=100000 is above", "CPU cores"]),
     (["collect.chunk_size=10000000"], ["collect.chunk_size=10000000 is above"]),
     (["seed=true"], ["seed must be a non-negative integer"]),

@@ -22,6 +22,7 @@ from affexp.execution.outcomes import SuccessCriteria, judge
 from affexp.execution.replanning import make_replanner
 from affexp.execution.results import ADDED_FIELDS, FIELDS, read_results
 from affexp.recording import Recorder
+from affexp.simulators.behaviours import expand
 from affexp.stages.evaluate import evaluate, format_results_table
 from affexp.stages.learn import MODEL_FILE
 from affexp.stages.model_ref import load_model_ref
@@ -244,7 +245,7 @@ def test_clear_advance_succeeds_in_the_kinematic_world(kinematic, tmp_path):
     cfg, model = kinematic
     c = with_scenarios(scenario_file(tmp_path, [{"name": "clear", "goal": "advance", "scene": CLEAR}]))
     (r,) = evaluate(c, model, tmp_path, execute=True)["results"]
-    assert r["plan"] == ["move-forward"] * 3
+    assert expand(r["plan"]) == ["move-forward"] * 3   # perhaps through move-forward+move-forward
     assert r["success"] is True and r["outcome"]["measures"]["forward"] == pytest.approx(1.2, abs=0.01)
 
 

@@ -19,6 +19,7 @@ from affexp.execution.outcomes import SuccessCriteria, judge
 from affexp.execution.replanning import make_replanner
 from affexp.execution.results import FIELDS
 from affexp.stages.evaluate import evaluate
+from affexp.simulators.behaviours import expand
 from affexp.stages.plan import plan as plan_stage
 from affexp.types import Scene, SceneObject
 
@@ -95,7 +96,7 @@ def test_dart_monitor_flags_a_moved_box(dart):
 def test_dart_replanning_recovers_when_a_sphere_rolled_into_the_path(dart):
     sphere = Scene((SceneObject("sphere", (0.20,), (0.70, 0.0), mass=1.0),))
     plan, plain, _ = _plan_then_change(dart, "advance", Scene(), sphere, replan=False)
-    assert plan.actions == ["move-forward"] * 3
+    assert expand(plan.actions) == ["move-forward"] * 3
     assert plain.detections, "the monitor missed the sphere"
     _, again, outcome = _plan_then_change(dart, "advance", Scene(), sphere, replan=True)
     assert again.replans >= 1
@@ -139,7 +140,7 @@ def test_dart_lift_goal_finds_no_plan_without_an_object(dart):
     lift = plan_stage(model, entity, GoalConfigs(cfg.goal).get("lift"), cfg.planner)
     assert not lift.found and lift.steps == ()
     advance = plan_stage(model, entity, GoalConfigs(cfg.goal).get("advance"), cfg.planner)
-    assert advance.found and advance.actions == ["move-forward"] * 3
+    assert advance.found and expand(advance.actions) == ["move-forward"] * 3
 
 
 # The thesis' data size (1 000 settings, 20 effect classes, depth 5) at a 90 x 90 scan:

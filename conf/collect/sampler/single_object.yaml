@@ -63,3 +63,6 @@ crane_load:
 # Scenes the simulator rejects (overlap with the body, with the hanging load) are
 # redrawn; this many failures in a row for one setting is a config error.
 max_resample: 100
+# Sequence behaviours tried in every setting after the five actions, each one relation
+# instance of the whole sequence (affexp/simulators/behaviours.py); [] in the thesis.
+sequences: []
