@@ -10,8 +10,10 @@ defaults:
 
 # Number of settings = instances per action (before dropping unstable ones). The main job
 # collects the thesis' 1 000 per action (6.1): with DART physics and the analytic scanner
-# that is ~95 s on 2 cores, and the whole job (collect, learn, plan and execute the sample
-# scenes) ~3 minutes. With 300 settings the model was clearly worse (lift and approach
+# that is ~95 s on 2 cores for the five actions (method=thesis), ~2.2x that with
+# method=affexp's three sequence behaviours (11 simulated actions a setting instead of 5),
+# and the whole job (collect, learn, plan and execute the sample scenes) 4-7 minutes.
+# With 300 settings the model was clearly worse (lift and approach
 # plans failed), so the smaller size is left to `collect.settings=300` or debug=tiny.
 settings: 1000
 # A budget, not a size: more settings than this are refused before anything is allocated.
