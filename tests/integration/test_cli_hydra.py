@@ -135,8 +135,11 @@ def test_a_job_is_called_affexp_and_its_log_file_holds_what_it_printed(tmp_path)
     assert "learned affordances" in out.stdout and "learned affordances" in text
     assert "MLflow run" in text
     # Progress off a terminal: plain lines, one per learned action, on stderr and in the log.
-    for i, action in enumerate(["move-forward", "turn-left", "turn-right", "lift", "drop"], start=1):
-        assert f"learn: {i}/5 actions  {action}:" in out.stderr and f"learn: {i}/5 actions  {action}:" in text
+    # (method=affexp's three sequence behaviours are learned after the five actions)
+    actions = ["move-forward", "turn-left", "turn-right", "lift", "drop", "move-forward+move-forward",
+               "turn-left+move-forward", "turn-right+move-forward"]
+    for i, action in enumerate(actions, start=1):
+        assert f"learn: {i}/8 actions  {action}:" in out.stderr and f"learn: {i}/8 actions  {action}:" in text
     assert "\r" not in out.stderr  # no progress bar redraws in a log
     help_text = _affexp(["--help"], tmp_path).stdout
     assert "affexp is powered by Hydra" in help_text and "app is powered" not in help_text
