@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from affexp.collection.backends import BACKENDS
@@ -70,6 +70,8 @@ class CollectConfig:
     sampler: dict[str, Any]
     ray_address: str | None = None
     max_settings: int = 100_000
+    #: The sampler's sequence behaviours, tried in every setting after the actions.
+    sequences: tuple[str, ...] = ()
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> "CollectConfig":
@@ -99,16 +101,16 @@ class CollectConfig:
                                  f" ({MAX_WORKERS_PER_CPU} x the {cpus} CPU cores of this machine) for backend=joblib"),
                   backend=str(backend), record_interactions=_count(d, "record_interactions", 0),
                   sampler=dict(d["sampler"]), ray_address=d.get("ray_address"), max_settings=cap)
-        sampler = build_sampler(cfg.sampler)  # fail here, not in a worker
+        sequences = tuple(getattr(build_sampler(cfg.sampler), "sequences", ()))  # fail here, not in a worker
         # The budget counts instances at the five actions' rate: each sequence behaviour adds
         # one instance (and one stored scan pair) per setting, like an action.
-        per_setting = 5 + len(getattr(sampler, "sequences", ()))
+        per_setting = 5 + len(sequences)
         if cfg.settings * per_setting > cap * 5:
             raise ConfigError(f"collect.settings={cfg.settings} with {per_setting} actions and sequences per setting "
                               f"is {cfg.settings * per_setting} instances, above the budget of {cap * 5} "
                               f"(collect.max_settings={cap} x 5 actions); collect fewer settings or sequences, "
                               f"or raise collect.max_settings")
-        return cfg
+        return replace(cfg, sequences=sequences)
 
 
 def check_seed(seed: int) -> int:

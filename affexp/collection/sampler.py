@@ -85,9 +85,10 @@ class SamplerConfig:
         d = {k: v for k, v in dict(d).items() if k != "name"}
         known = {"p_box", "p_sphere", "p_empty", "p_under_magnet", "p_crane_loaded", "area", "magnet_zone",
                  "box", "sphere", "crane_load", "max_resample"}
-        missing, extra = known - set(d), set(d) - known - {"sequences"}
+        optional = {"sequences"}
+        missing, extra = known - set(d), set(d) - known - optional
         if extra:
-            raise ConfigError(f"unknown key(s) {sorted(extra)} in collect.sampler; known: {sorted(known | {'sequences'})}")
+            raise ConfigError(f"unknown key(s) {sorted(extra)} in collect.sampler; known: {sorted(known | optional)}")
         if missing:
             raise ConfigError(f"collect.sampler is missing {sorted(missing)}; see conf/collect/default.yaml")
         probs = {k: float(d[k]) for k in ("p_box", "p_sphere", "p_empty", "p_under_magnet", "p_crane_loaded")}

@@ -10,6 +10,9 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from affexp.sequences.naming import is_macro
+from affexp.simulators.behaviours import atomic, expand
+
 #: One letter per action for compact plan labels (``lift`` is U for "up").
 ACTION_LETTERS: dict[str, str] = {"move-forward": "F", "turn-left": "L", "turn-right": "R", "lift": "U", "drop": "D"}
 
@@ -19,15 +22,14 @@ def plan_code(actions: Sequence[str]) -> str:
     (``["turn-left+move-forward", "lift"]`` -> ``"(LF)U"``); unknown actions keep their name
     in brackets."""
     def code(a: str) -> str:
-        if "+" in a:
-            return "(" + plan_code(a.split("+")) + ")"
-        return ACTION_LETTERS.get(a, f"[{a}]")
+        parts = () if is_macro(a) else atomic(a)   # a macro keeps its name: it is no collected sequence
+        return "(" + plan_code(parts) + ")" if len(parts) > 1 else ACTION_LETTERS.get(a, f"[{a}]")
     return "".join(code(a) for a in actions)
 
 
 def atomic_length(actions: Sequence[str]) -> int:
     """How many atomic actions a plan runs (a sequence behaviour counts each of its actions)."""
-    return sum(len(str(a).split("+")) for a in actions)
+    return len(expand(actions))
 
 
 def failed(r: Mapping[str, Any]) -> bool:

@@ -23,13 +23,9 @@ from affexp.sequences.naming import SEPARATOR, parse_behaviour
 from affexp.types import ACTIONS, GroundTruth
 
 
-def is_sequence(action: str) -> bool:
-    return SEPARATOR in str(action)
-
-
 def atomic(action: str) -> tuple[str, ...]:
     """``"turn-left+move-forward"`` -> ``("turn-left", "move-forward")``; an atomic action -> itself."""
-    return parse_behaviour(action) if is_sequence(action) else (str(action),)
+    return parse_behaviour(action)
 
 
 def expand(actions: Iterable[str]) -> list[str]:

@@ -25,7 +25,6 @@ from affexp.collection.config import (
 )
 from affexp.collection.interaction import Timings
 from affexp.collection.replay import record_interactions
-from affexp.collection.sampler import build_sampler
 from affexp.collection.worker import (
     ChunkJob, ChunkResult, ReextractJob, land_chunk, run_chunk, run_reextract, ship_chunk,
 )
@@ -179,8 +178,7 @@ def collect(settings: Mapping[str, Any], simulator_cfg: Mapping[str, Any], featu
         todo, damaged, done = _pending(out_dir, plan, rkey, fkey)
         jobs = [ChunkJob(str(out_dir), f, c, cfg.settings, block, parts["seed"], simulator_cfg, features_cfg,
                          cfg.sampler, rkey, fkey) for f, c in todo]
-        sequences = getattr(build_sampler(cfg.sampler), "sequences", ())
-        total = cfg.settings * (len(_actions_of(simulator_cfg)) + len(sequences))
+        total = cfg.settings * (len(_actions_of(simulator_cfg)) + len(cfg.sequences))
         # Ray workers may be on machines without this directory: they send their blocks back.
         fn, land = (ship_chunk, land_chunk) if cfg.backend == "ray" else (run_chunk, None)
         results, seconds = _run(fn, jobs, cfg, total, done, progress, "collect", land)
