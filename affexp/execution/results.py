@@ -100,6 +100,7 @@ def build_result(index: int, scenario: Scenario, goal: str, seed: int, plan: Pla
     check = plan.stats.get("plan_check")
     if check:    # planner.min_agreement: the goal-satisfying plans the check turned down
         d["plans_checked"], d["plans_rejected"] = int(check["plans_checked"]), int(check["plans_rejected"])
+        d["checks_spent"] = bool(check.get("spent", False))   # planner.max_plans_checked ended the search
     status = plan_status(plan)
     d["plan_status"], d["plan_message"] = status["status"], status["message"]
     d.update(execution_fields(start, execution, outcome))

@@ -4,7 +4,7 @@ Both ``bfs`` and ``best_first`` take ``max_depth``, the budget (``max_nodes``,
 ``max_memory_mb``), ``batch_size`` and the three switches of
 :mod:`affexp.planning.states` (``compact``, ``prune_noops`` with ``noop_tolerance``,
 ``merge_states`` with ``merge_tolerance``) and the plan check (``min_agreement``,
-``rollouts``: :mod:`affexp.planning.plan_check`). A plugin planner may subclass
+``rollouts``, ``max_plans_checked``: :mod:`affexp.planning.plan_check`). A plugin planner may subclass
 :class:`BudgetedSearch` to get the same parameters and their one-line config errors.
 """
 
@@ -44,6 +44,7 @@ class BudgetedSearch:
     merge_tolerance: float
     min_agreement: float | None
     rollouts: int
+    max_plans_checked: int | None
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
         names = [p for p in inspect.signature(type(self).__init__).parameters if p != "self"]
@@ -57,7 +58,8 @@ class BudgetedSearch:
             check_flag(getattr(self, key), key, self.name)
         check_tolerance(self.noop_tolerance, "noop_tolerance", self.name)
         check_tolerance(self.merge_tolerance, "merge_tolerance", self.name, MIN_MERGE_TOLERANCE)
-        check_agreement(getattr(self, "min_agreement", None), getattr(self, "rollouts", 5), self.name)
+        check_agreement(getattr(self, "min_agreement", None), getattr(self, "rollouts", 5), self.name,
+                        getattr(self, "max_plans_checked", None))
 
     def _space(self, model: Predictor, goal: Goal, entity: np.ndarray | None = None) -> SearchSpace:
         """The search's states; with ``min_agreement`` set (and the start ``entity``), the plan
@@ -66,8 +68,14 @@ class BudgetedSearch:
                                   noop_tolerance=self.noop_tolerance if self.prune_noops else None,
                                   merge_tolerance=self.merge_tolerance if self.merge_states else None)
         if getattr(self, "min_agreement", None) is not None and entity is not None:
-            space.check = NeighborRollouts(model, entity, goal, self.rollouts, float(self.min_agreement))
+            space.check = NeighborRollouts(model, entity, goal, self.rollouts, float(self.min_agreement),
+                                           getattr(self, "max_plans_checked", None))
         return space
+
+    @staticmethod
+    def _checks_spent(space: SearchSpace) -> bool:
+        """The plan check's budget (``max_plans_checked``) is used up: the search can stop."""
+        return space.check is not None and space.check.spent
 
     def _budget(self, space: SearchSpace) -> bud.NodeBudget:
         """Checked before the search starts: the node budget that fits the memory budget."""

@@ -62,7 +62,8 @@ class BestFirstSearch(BudgetedSearch):
     def __init__(self, max_depth: int = 5, weight: float = 1.0, max_nodes: int = 10000,
                  max_memory_mb: float = 512, batch_size: int | None = None, compact: bool = True,
                  prune_noops: bool = True, noop_tolerance: float = NOOP_TOLERANCE, merge_states: bool = True,
-                 merge_tolerance: float = MERGE_TOLERANCE, min_agreement: float | None = None, rollouts: int = 5):
+                 merge_tolerance: float = MERGE_TOLERANCE, min_agreement: float | None = None, rollouts: int = 5,
+                 max_plans_checked: int | None = None):
         self.max_depth = max_depth
         self.weight = weight
         self.max_nodes = max_nodes
@@ -75,6 +76,7 @@ class BestFirstSearch(BudgetedSearch):
         self.merge_tolerance = merge_tolerance
         self.min_agreement = min_agreement
         self.rollouts = rollouts
+        self.max_plans_checked = max_plans_checked
         self._check_params()
 
     def _check_params(self) -> None:
@@ -103,8 +105,10 @@ class BestFirstSearch(BudgetedSearch):
         if space.check is not None:
             stats["plan_check"] = space.check.describe()
         log_search_tree(recorder, tree, search.best, model.actions)
+        spent = self._checks_spent(space)
         return ex.finish(model, tree, entity, search.best, started=started, nodes_expanded=search.expanded,
-                         max_depth=self.max_depth, stats=stats, exhausted=search.exhausted())
+                         max_depth=self.max_depth, stats=stats, exhausted=None if spent else search.exhausted(),
+                         gave_up=space.check.gave_up() if spent else None)
 
 
 class _AStar:
@@ -140,6 +144,8 @@ class _AStar:
                 batch = batch[:room]
             for lo in range(0, len(batch), self.budget.chunk):
                 self._expand(batch[lo:lo + self.budget.chunk])
+                if space.check is not None and space.check.spent:
+                    return              # the plan check's budget: no later plan can be accepted
                 # keep only what the budget can still expand (the rest of the batch included)
                 self._trim(self.budget.nodes - self.expanded - max(0, len(batch) - lo - self.budget.chunk))
             if self.expanded >= self.budget.nodes:

@@ -55,7 +55,8 @@ class BreadthFirstSearch(BudgetedSearch):
     def __init__(self, max_depth: int = 5, mode: str = "first", max_nodes: int = 10000,
                  max_memory_mb: float = 512, batch_size: int | None = None, compact: bool = True,
                  prune_noops: bool = True, noop_tolerance: float = NOOP_TOLERANCE, merge_states: bool = True,
-                 merge_tolerance: float = MERGE_TOLERANCE, min_agreement: float | None = None, rollouts: int = 5):
+                 merge_tolerance: float = MERGE_TOLERANCE, min_agreement: float | None = None, rollouts: int = 5,
+                 max_plans_checked: int | None = None):
         self.max_depth = max_depth
         self.mode = mode
         self.max_nodes = max_nodes
@@ -68,6 +69,7 @@ class BreadthFirstSearch(BudgetedSearch):
         self.merge_tolerance = merge_tolerance
         self.min_agreement = min_agreement
         self.rollouts = rollouts
+        self.max_plans_checked = max_plans_checked
         self._check_params()
 
     def _check_params(self) -> None:
@@ -94,6 +96,7 @@ class BreadthFirstSearch(BudgetedSearch):
         expanded_per_depth: list[int] = []
         expanded = calls = noops = merged = 0
         cut = False                                   # the budget left nodes unexpanded
+        spent = False                                 # the plan check's budget ended the search
         for depth in range(self.max_depth):
             cut |= frontier.dropped > 0
             if frontier.size == 0:
@@ -113,6 +116,9 @@ class BreadthFirstSearch(BudgetedSearch):
                 if hits.size:
                     found.append(hits)
                     hits_here = True
+                if self._checks_spent(space):
+                    spent = True                      # no later plan can be accepted
+                    break
                 if last or (hits_here and self.mode == "first"):
                     continue                          # these children will not be expanded
                 merged += _admit(level, table, space, tree, kids)
@@ -120,7 +126,7 @@ class BreadthFirstSearch(BudgetedSearch):
                 if level.size > room_next:            # keep only what the budget can expand
                     level = level.cut(tree, room_next)
             expanded_per_depth.append(frontier.size)
-            if (hits_here and self.mode == "first") or last:
+            if (hits_here and self.mode == "first") or last or spent:
                 break
             frontier = level.cut(tree, room_next)
             del level
@@ -136,7 +142,8 @@ class BreadthFirstSearch(BudgetedSearch):
         log_search_tree(recorder, tree, best, model.actions)
         exhausted = budget.exhausted(expanded, len(expanded_per_depth) - 1) if cut else None
         return ex.finish(model, tree, entity, best, started=started, nodes_expanded=expanded,
-                         max_depth=self.max_depth, stats=stats, exhausted=exhausted)
+                         max_depth=self.max_depth, stats=stats, exhausted=exhausted,
+                         gave_up=space.check.gave_up() if spent else None)
 
 
 def _admit(level: Level, table: MergeTable, space: SearchSpace, tree: SearchTree, kids: ex.Expansion) -> int:

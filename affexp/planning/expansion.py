@@ -183,8 +183,12 @@ def summarise(model: Predictor, tree: SearchTree, nodes: Sequence[int]) -> list[
 
 
 def finish(model: Predictor, tree: SearchTree, entity: np.ndarray, best: int | None, *, started: float,
-           nodes_expanded: int, stats: dict[str, Any], max_depth: int, exhausted: str | None = None) -> Plan:
+           nodes_expanded: int, stats: dict[str, Any], max_depth: int, exhausted: str | None = None,
+           gave_up: str | None = None) -> Plan:
     """The Plan for ``best`` (a satisfied node) or a failed Plan when ``best`` is None.
+
+    ``gave_up`` is the plan check's message when its budget of checks stopped the search
+    (:attr:`~affexp.planning.plan_check.NeighborRollouts.spent`): no plan, for that reason.
 
     ``exhausted`` is the budget message when the search stopped at its node budget. The
     result's ``stats`` say how the search ended: ``status`` (``found``, ``no_plan``:
@@ -196,8 +200,8 @@ def finish(model: Predictor, tree: SearchTree, entity: np.ndarray, best: int | N
     stats.setdefault("nodes_generated", tree.size)
     stats["truncated"] = exhausted is not None
     if best is None:
-        stats["status"] = BUDGET_EXHAUSTED if exhausted else NO_PLAN
-        stats["message"] = exhausted or f"{no_plan_message(max_depth)} ({nodes_expanded} nodes expanded)"
+        stats["status"] = BUDGET_EXHAUSTED if exhausted and not gave_up else NO_PLAN
+        stats["message"] = gave_up or exhausted or f"{no_plan_message(max_depth)} ({nodes_expanded} nodes expanded)"
         finite = np.isfinite(tree.distance)
         if finite.any():
             closest = int(np.flatnonzero(finite)[np.argmin(tree.distance[finite])])

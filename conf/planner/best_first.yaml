@@ -37,3 +37,8 @@ min_agreement: null
 # 5: the replays see the five most similar situations; more makes the share finer and the
 # check slower (one neighbour search per rollout and step).
 rollouts: 5
+# The plan check's budget: the most plans checked in one search. Once that many plans that
+# reach the goal in prediction have all been turned down, the search ends with no plan (each
+# check is one more chance that a wrong plan agrees by luck, and replanning costs time with
+# it). null: no limit, checks go on to max_depth. method=affexp sets 64.
+max_plans_checked: null

@@ -114,3 +114,36 @@ def test_a_step_predicted_to_change_nothing_does_not_complete_a_checked_plan() -
     plan = BreadthFirstSearch(min_agreement=0.6).plan(model, EMPTY, CLOSER)
     assert plan.actions == ["move-forward"] * 3
     assert NeighborRollouts(model, EMPTY, CLOSER, 5, 0.6).agreement([["turn-left", "lift"]])[0] >= 0.6
+
+
+@pytest.mark.parametrize("strategy", [BreadthFirstSearch, BestFirstSearch])
+def test_the_budget_of_checks_ends_the_search_with_no_plan(strategy: type) -> None:
+    """``max_plans_checked``: "turn-left" is the first plan checked and turned down (one in
+    five), so with one check allowed there is no plan, said why in one line; with room for
+    more checks the plan is the unbounded search's."""
+    model = world()
+    plan = strategy(min_agreement=0.6, max_plans_checked=1).plan(model, EMPTY, CLOSER)
+    assert not plan.found
+    assert plan.stats["status"] == "no_plan"
+    assert "max_plans_checked=1" in plan.stats["message"] and "\n" not in plan.stats["message"]
+    check = plan.stats["plan_check"]
+    assert (check["plans_checked"], check["plans_rejected"], check["spent"]) == (1, 1, True)
+    unbounded = strategy(min_agreement=0.6).plan(model, EMPTY, CLOSER)
+    roomy = strategy(min_agreement=0.6, max_plans_checked=100).plan(model, EMPTY, CLOSER)
+    assert roomy.actions == unbounded.actions == ["move-forward", "move-forward"]
+    assert roomy.stats["plan_check"]["plans_checked"] == unbounded.stats["plan_check"]["plans_checked"]
+    assert not roomy.stats["plan_check"]["spent"]
+
+
+def test_checks_past_the_budget_are_turned_down_unchecked() -> None:
+    check = NeighborRollouts(world(), EMPTY, CLOSER, rollouts=5, min_agreement=0.6, max_plans_checked=2)
+    plans = [["turn-left"], ["move-forward", "move-forward"], ["move-forward", "move-forward"]]
+    assert check.accept(plans).tolist() == [False, True, False]
+    assert (check.checked, check.rejected, check.unchecked, check.spent) == (2, 1, 1, True)
+    assert check.accept([["move-forward", "move-forward"]]).tolist() == [False]
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, True, "64"])
+def test_a_bad_budget_of_checks_fails_in_one_line(bad: object) -> None:
+    with pytest.raises(ConfigError, match="max_plans_checked must be null or an integer >= 1"):
+        BreadthFirstSearch(min_agreement=0.6, max_plans_checked=bad)
