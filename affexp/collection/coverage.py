@@ -19,7 +19,8 @@ draws each setting as:
 ``sequences`` (sequence behaviours such as ``turn-left+move-forward``,
 :mod:`affexp.simulators.behaviours`) are tried in every setting after the atomic actions,
 and the ``one_action`` placement then also puts objects where one of them would bring the
-object under the magnet. With none (the default) the draws are exactly those of a sampler
+object under the magnet (where its moves and turns end: ``move-forward+lift`` places it
+where a move forward brings it under the magnet, for the lift to find). With none (the default) the draws are exactly those of a sampler
 without the key.
 
 Sizes, masses and the area are the same ranges as ``single_object`` (the world does not
@@ -116,7 +117,7 @@ class CoverageSampler:
             load_size=sizes(d["crane_load"], "crane_load"),
             load_mass=_range(d["crane_load"]["mass"], "crane_load.mass", positive=True),
             max_resample=int(d["max_resample"]),
-            sequences=check_sequences(d.get("sequences") or (), "collect.sampler.sequences", _ONE_ACTION),
+            sequences=check_sequences(d.get("sequences") or (), "collect.sampler.sequences"),
         )
 
     def to_dict(self) -> dict[str, Any]:

@@ -229,6 +229,16 @@ class AffordanceModel:
         out[m.relevant_effect] = m.prototypes[int(effect_id)]
         return out
 
+    def mean_effect(self, action: str) -> np.ndarray:
+        """The dense (``F``) mean effect of ``action`` over its training instances (the class
+        means weighted by class size); what the planner knows of what an action usually does."""
+        m = self[action]
+        out = np.zeros(self.layout.n_features)
+        sizes = m.class_sizes.astype(np.float64)
+        if m.relevant_effect.size and sizes.sum() > 0:
+            out[m.relevant_effect] = sizes @ np.asarray(m.prototypes_mean, dtype=np.float64) / sizes.sum()
+        return out
+
     def effect_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """``(low, high)`` (``F`` each): the elementwise extremes of every effect any action can
         be predicted to have, i.e. what one predicted step can change (informed planners prune with it)."""

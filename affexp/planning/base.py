@@ -4,7 +4,8 @@ Both ``bfs`` and ``best_first`` take ``max_depth``, the budget (``max_nodes``,
 ``max_memory_mb``), ``batch_size`` and the three switches of
 :mod:`affexp.planning.states` (``compact``, ``prune_noops`` with ``noop_tolerance``,
 ``merge_states`` with ``merge_tolerance``) and the plan check (``min_agreement``,
-``rollouts``, ``max_plans_checked``: :mod:`affexp.planning.plan_check`). A plugin planner may subclass
+``rollouts``, ``max_plans_checked``: :mod:`affexp.planning.plan_check`) and
+``prefer_sequences``, ``skip_reversals`` (:mod:`affexp.planning.canonical`). A plugin planner may subclass
 :class:`BudgetedSearch` to get the same parameters and their one-line config errors.
 """
 
@@ -16,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from affexp.planning import budget as bud
+from affexp.planning.canonical import redundant_steps, reversals
 from affexp.planning.expansion import check_batch_size, check_max_depth
 from affexp.planning.goals import Goal
 from affexp.planning.plan_check import NeighborRollouts, check_agreement
@@ -45,6 +47,8 @@ class BudgetedSearch:
     min_agreement: float | None
     rollouts: int
     max_plans_checked: int | None
+    prefer_sequences: bool
+    skip_reversals: bool
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
         names = [p for p in inspect.signature(type(self).__init__).parameters if p != "self"]
@@ -56,6 +60,8 @@ class BudgetedSearch:
         bud.check_params(self.name, self.max_nodes, self.max_memory_mb)
         for key in ("compact", "prune_noops", "merge_states"):
             check_flag(getattr(self, key), key, self.name)
+        for key in ("prefer_sequences", "skip_reversals"):
+            check_flag(getattr(self, key, False), key, self.name)
         check_tolerance(self.noop_tolerance, "noop_tolerance", self.name)
         check_tolerance(self.merge_tolerance, "merge_tolerance", self.name, MIN_MERGE_TOLERANCE)
         check_agreement(getattr(self, "min_agreement", None), getattr(self, "rollouts", 5), self.name,
@@ -67,6 +73,10 @@ class BudgetedSearch:
         space = SearchSpace.build(model, goal, compact=self.compact,
                                   noop_tolerance=self.noop_tolerance if self.prune_noops else None,
                                   merge_tolerance=self.merge_tolerance if self.merge_states else None)
+        prefer, reverse = getattr(self, "prefer_sequences", False), getattr(self, "skip_reversals", False)
+        if prefer or reverse:
+            undo = reversals(model, goal.layout, self.noop_tolerance) if reverse else frozenset()
+            space.redundant = redundant_steps(model.actions, sequences=prefer, undo=undo)
         if getattr(self, "min_agreement", None) is not None and entity is not None:
             space.check = NeighborRollouts(model, entity, goal, self.rollouts, float(self.min_agreement),
                                            getattr(self, "max_plans_checked", None))

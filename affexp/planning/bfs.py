@@ -56,7 +56,8 @@ class BreadthFirstSearch(BudgetedSearch):
                  max_memory_mb: float = 512, batch_size: int | None = None, compact: bool = True,
                  prune_noops: bool = True, noop_tolerance: float = NOOP_TOLERANCE, merge_states: bool = True,
                  merge_tolerance: float = MERGE_TOLERANCE, min_agreement: float | None = None, rollouts: int = 5,
-                 max_plans_checked: int | None = None):
+                 max_plans_checked: int | None = None, prefer_sequences: bool = False,
+                 skip_reversals: bool = False):
         self.max_depth = max_depth
         self.mode = mode
         self.max_nodes = max_nodes
@@ -70,6 +71,8 @@ class BreadthFirstSearch(BudgetedSearch):
         self.min_agreement = min_agreement
         self.rollouts = rollouts
         self.max_plans_checked = max_plans_checked
+        self.prefer_sequences = prefer_sequences
+        self.skip_reversals = skip_reversals
         self._check_params()
 
     def _check_params(self) -> None:

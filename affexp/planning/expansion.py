@@ -105,6 +105,8 @@ def expand(space: SearchSpace, tree: SearchTree, parents: np.ndarray, states: np
     model, goal = space.model, space.goal
     n, n_actions = len(parents), len(model.actions)
     keep_parent = np.broadcast_to(np.asarray(keep, dtype=bool), (n,))
+    # planner.prefer_sequences: steps with a twin plan that takes a sequence one step sooner
+    after = None if space.redundant is None else space.redundant[tree.action[parents]]   # root: -1, last row
     ids_l, sat_l, noop_l, steps_l, cand_l, st_l, ef_l = [], [], [], [], [], [], []
     for a, action in enumerate(model.actions):
         eids, eff = predict(model, action, states)
@@ -113,6 +115,8 @@ def expand(space: SearchSpace, tree: SearchTree, parents: np.ndarray, states: np
         sat = goal.satisfied(nxt, nxt_eff, action, eids)
         noop = space.noop(action, eff)
         del eff
+        skip = np.zeros(n, dtype=bool) if after is None else after[:, a]
+        sat &= ~skip                         # no plan, and never expanded (below)
         if space.check is not None:
             # A step predicted to change nothing does not complete a plan: it adds nothing to
             # the plan without it (which, if it satisfied the goal, was checked one step sooner).
@@ -128,7 +132,7 @@ def expand(space: SearchSpace, tree: SearchTree, parents: np.ndarray, states: np
         noop_l.append(noop)
         if bounds is not None:
             steps_l.append(goal.steps_needed(nxt, nxt_eff, bounds, action, eids))
-        rows = np.flatnonzero(keep_parent & ~noop)
+        rows = np.flatnonzero(keep_parent & ~noop & ~skip)
         cand_l.append(a * n + rows)
         st_l.append(nxt[rows] if rows.size < n else nxt)
         ef_l.append(nxt_eff[rows])

@@ -109,6 +109,9 @@ class SearchSpace:
     #: Optional plan check (:class:`~affexp.planning.plan_check.NeighborRollouts`): a goal-
     #: satisfying child counts as a plan only if ``check.accept([its actions])``.
     check: Any = None
+    #: Optional (``A + 1, A``) mask of steps skipped after the parent's last action (last row:
+    #: the start): ``planner.prefer_sequences``, :mod:`affexp.planning.canonical`.
+    redundant: np.ndarray | None = None
 
     @classmethod
     def build(cls, model: Predictor, goal: Goal, *, compact: bool = True, noop_tolerance: float | None = 0.02,

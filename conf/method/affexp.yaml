@@ -51,3 +51,10 @@ planner:
   # plans that reached their goal came after a median of 1 check (6 of 128 after more than
   # 64), the plans on scenes without a plan after 10-600; see docs/science.md for the run.
   max_plans_checked: 64
+  # A step that starts by undoing the turn before it (turn-left then turn-right, or
+  # turn-right+move-forward) is skipped (affexp/planning/canonical.py): the plan without the
+  # pair plans from the view really seen there, while through the pair the box the first
+  # turn took out of sight is gone from the predicted view and a plan drives into it.
+  # Development set, seed 0: advance 74 -> 82 %, right decisions 70.0 -> 70.8 %, executed
+  # plans reaching the goal 82 -> 84 %, stack negatives with a plan 20 -> 15 %.
+  skip_reversals: true

@@ -59,3 +59,13 @@ rollouts: 5
 # check is one more chance that a wrong plan agrees by luck, and replanning costs time with
 # it). null: no limit, checks go on to max_depth. method=affexp sets 64.
 max_plans_checked: null
+# With sequence behaviours (collect.sampler.sequences): skip a step that, with the atomic
+# action before it, starts a learned sequence - the twin plan taking the sequence one step
+# sooner predicts it from a less drifted entity (affexp/planning/canonical.py). false: every
+# order is searched.
+prefer_sequences: false
+# Skip a step that starts by undoing the atomic step before it (two actions whose mean
+# encoder effects, as learned, cancel: turn-left then turn-right): the plan without the pair
+# is predicted from the entity really seen there, not from a predicted view that lost what
+# the first turn took out of sight (affexp/planning/canonical.py). false: Algorithm 1's tree.
+skip_reversals: false

@@ -214,7 +214,7 @@ def test_without_sequences_the_coverage_draws_are_unchanged_and_bad_names_are_on
     plain, empty = coverage(), coverage(sequences=[])
     assert [plain.sample(setting_streams(3, i)[0]).to_json() for i in range(50)] == \
         [empty.sample(setting_streams(3, i)[0]).to_json() for i in range(50)]
-    for bad, message in [(["lift+move-forward"], "must be two or more of move-forward, turn-left, turn-right"),
+    for bad, message in [(["lift+fly"], "must be two or more of move-forward, turn-left, turn-right, lift, drop"),
                          (["move-forward"], "must be two or more of"),
                          (["turn-left+move-forward"] * 2, "lists 'turn-left\\+move-forward' twice"),
                          ("turn-left+move-forward", "must be a list of sequences")]:
