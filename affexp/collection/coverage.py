@@ -20,8 +20,8 @@ draws each setting as:
 :mod:`affexp.simulators.behaviours`) are tried in every setting after the atomic actions,
 and the ``one_action`` placement then also puts objects where one of them would bring the
 object under the magnet (where its moves and turns end: ``move-forward+lift`` places it
-where a move forward brings it under the magnet, for the lift to find). With none (the default) the draws are exactly those of a sampler
-without the key.
+where a move forward brings it under the magnet, for the lift to find). With none (the
+default) the draws are exactly those of a sampler without the key.
 
 Sizes, masses and the area are the same ranges as ``single_object`` (the world does not
 change, only where the robot tries its actions). Like every sampler it is a pure function

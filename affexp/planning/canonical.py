@@ -9,8 +9,9 @@ Their predictions are not equally good: a step is predicted from the entity it s
 and only the first step starts in a real one. A learned sequence taken first predicts its
 moves from the real entity; the same moves split so that the sequence comes second predict
 it from a predicted entity, which drifts off the data - on the development set (seed 2027),
-``move-forward move-forward+move-forward`` was the plan that drove into the box ahead in most
-of the advance scenes that missed.
+``move-forward move-forward+move-forward`` drove into the box ahead in 5 of the 12 advance
+scenes that missed. Measured there, skipping that shape made the search find worse plans
+instead (right decisions 70.0 -> 68.5 %), so ``prefer_sequences`` is off by default.
 
 With ``prefer_sequences`` the search skips a step whose first atomic action, together with
 the atomic action before it, is one of the model's sequence behaviours: that plan has a twin
@@ -27,8 +28,8 @@ is then back where it was, and the twin plan without the pair plans from the ent
 really sees there; through the pair, the plan is predicted from a predicted view in which
 whatever left the scanner's field of view with the first turn is gone. On the development
 set this was how plans drove into the box ahead (``turn-left turn-right+move-forward
-move-forward+move-forward``, 11 of the 14 advance plans that missed with ``prefer_sequences``)
-and dropped onto spheres (``turn-left turn-right drop``).
+move-forward+move-forward``: 4 of the 12 advance plans that missed, 12 of 14 with
+``prefer_sequences``) and dropped loads onto spheres (``turn-left turn-right drop``).
 """
 
 from __future__ import annotations

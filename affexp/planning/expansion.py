@@ -105,7 +105,7 @@ def expand(space: SearchSpace, tree: SearchTree, parents: np.ndarray, states: np
     model, goal = space.model, space.goal
     n, n_actions = len(parents), len(model.actions)
     keep_parent = np.broadcast_to(np.asarray(keep, dtype=bool), (n,))
-    # planner.prefer_sequences: steps with a twin plan that takes a sequence one step sooner
+    # planner.prefer_sequences / skip_reversals: steps with a twin plan that predicts better
     after = None if space.redundant is None else space.redundant[tree.action[parents]]   # root: -1, last row
     ids_l, sat_l, noop_l, steps_l, cand_l, st_l, ef_l = [], [], [], [], [], [], []
     for a, action in enumerate(model.actions):

@@ -23,8 +23,8 @@ chance that a plan which does not work agrees by luck (three of five replays), a
 search keeps trying: with eight actions it checked up to 2 817 plans in one search, and the
 plans it found that late were mostly wrong. Measured on the development set (seed 2027,
 the model of ``method=affexp``, seed 0): the plans that reached their goal had been found
-after a median of 1 check, 6 of 128 after more than 64; the plans on scenes where no plan
-exists after 10-600 checks, and 7 of the 12 approach plans that missed after more than 64.
+after a median of 1 check, 3 of 128 after more than 64; the plans on scenes where no plan
+exists after 10-600 checks, and 6 of the 12 approach plans that missed after more than 64.
 With the budget spent and no plan agreeing, the search ends with no plan.
 """
 

@@ -48,7 +48,7 @@ planner:
   rollouts: 5
   # ... and at most 64 plans are checked in one search (affexp/planning/plan_check.py): a
   # plan found after that many disagreeing ones is mostly luck. Development set, seed 0: the
-  # plans that reached their goal came after a median of 1 check (6 of 128 after more than
+  # plans that reached their goal came after a median of 1 check (3 of 128 after more than
   # 64), the plans on scenes without a plan after 10-600; see docs/science.md for the run.
   max_plans_checked: 64
   # A step that starts by undoing the turn before it (turn-left then turn-right, or

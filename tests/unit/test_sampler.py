@@ -244,3 +244,23 @@ def test_a_sequence_is_tried_in_every_setting_and_brings_its_placed_box_under_th
     counts = {k: sum(v) for k, v in lifted.items()}
     assert counts["move-forward"] >= 10 and all(counts[q] >= 10 for q in SEQUENCES), counts
     assert sum(counts.values()) >= 55, counts
+
+
+def test_a_sequence_that_ends_in_a_lift_is_placed_where_its_move_ends() -> None:
+    """``move-forward+lift``: the box placed for it is one move from the magnet, so running
+    the sequence lifts it (kinematic world); lift alone at the start does not reach it."""
+    from affexp.simulators.behaviours import perform
+    from affexp.simulators.kinematic import KinematicSimulator
+
+    s = coverage(sequences=["move-forward+lift"], placement={"area": 0.0, "magnet": 0.0, "one_action": 1.0},
+                 n_objects={"none": 0, "one": 1, "two": 0}, p_box=1.0, p_crane_loaded=0.0)
+    sim = KinematicSimulator(scanner={"rows": 10, "cols": 10})
+    lifted = started = 0
+    for i in range(40):
+        out = interact(sim, s, 0, i, ("move-forward+lift",), Timings())
+        assert [a for a, _, _ in out.afters] == ["move-forward+lift"]
+        sim.reset(out.scene)
+        started += perform(sim, "lift").held is not None
+        sim.reset(out.scene)
+        lifted += perform(sim, "move-forward+lift").held is not None
+    assert lifted >= 15 and started == 0, (lifted, started)
