@@ -82,11 +82,6 @@ class BudgetedSearch:
                                            getattr(self, "max_plans_checked", None))
         return space
 
-    @staticmethod
-    def _checks_spent(space: SearchSpace) -> bool:
-        """The plan check's budget (``max_plans_checked``) is used up: the search can stop."""
-        return space.check is not None and space.check.spent
-
     def _budget(self, space: SearchSpace) -> bud.NodeBudget:
         """Checked before the search starts: the node budget that fits the memory budget."""
         return bud.node_budget(self.name, max_nodes=self.max_nodes, max_memory_mb=self.max_memory_mb,

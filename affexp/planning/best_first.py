@@ -108,7 +108,7 @@ class BestFirstSearch(BudgetedSearch):
         if space.check is not None:
             stats["plan_check"] = space.check.describe()
         log_search_tree(recorder, tree, search.best, model.actions)
-        spent = self._checks_spent(space)
+        spent = space.checks_spent
         return ex.finish(model, tree, entity, search.best, started=started, nodes_expanded=search.expanded,
                          max_depth=self.max_depth, stats=stats, exhausted=None if spent else search.exhausted(),
                          gave_up=space.check.gave_up() if spent else None)
@@ -147,7 +147,7 @@ class _AStar:
                 batch = batch[:room]
             for lo in range(0, len(batch), self.budget.chunk):
                 self._expand(batch[lo:lo + self.budget.chunk])
-                if space.check is not None and space.check.spent:
+                if space.checks_spent:
                     return              # the plan check's budget: no later plan can be accepted
                 # keep only what the budget can still expand (the rest of the batch included)
                 self._trim(self.budget.nodes - self.expanded - max(0, len(batch) - lo - self.budget.chunk))

@@ -119,7 +119,7 @@ class BreadthFirstSearch(BudgetedSearch):
                 if hits.size:
                     found.append(hits)
                     hits_here = True
-                if self._checks_spent(space):
+                if space.checks_spent:
                     spent = True                      # no later plan can be accepted
                     break
                 if last or (hits_here and self.mode == "first"):

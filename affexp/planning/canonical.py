@@ -40,11 +40,11 @@ from typing import Any
 import numpy as np
 
 from affexp.features.layout import FeatureLayout
-from affexp.sequences.naming import MACRO_PREFIX, SEPARATOR
+from affexp.sequences.naming import SEPARATOR, is_macro, parse_behaviour
 
 
 def _atomic(name: str) -> bool:
-    return SEPARATOR not in name and not name.startswith(MACRO_PREFIX)
+    return not is_macro(name) and len(parse_behaviour(name)) == 1
 
 
 def reversals(model: Any, layout: FeatureLayout, tolerance: float) -> frozenset[tuple[str, str]]:
@@ -74,7 +74,7 @@ def redundant_steps(actions: Sequence[str], sequences: bool = True,
     plan without the pair. The last row is the start node (nothing before it). None when
     nothing is skipped."""
     names = [str(a) for a in actions]
-    learned = {a for a in names if SEPARATOR in a and not a.startswith(MACRO_PREFIX)} if sequences else set()
+    learned = {a for a in names if not is_macro(a) and not _atomic(a)} if sequences else set()
     if not learned and not undo:
         return None
     out = np.zeros((len(names) + 1, len(names)), dtype=bool)
@@ -82,8 +82,8 @@ def redundant_steps(actions: Sequence[str], sequences: bool = True,
         if not _atomic(before):
             continue
         for a, step in enumerate(names):
-            if step.startswith(MACRO_PREFIX):
+            if is_macro(step):
                 continue
-            first = step.split(SEPARATOR)[0]
+            first = parse_behaviour(step)[0]
             out[p, a] = f"{before}{SEPARATOR}{first}" in learned or (before, first) in undo
     return out if out.any() else None

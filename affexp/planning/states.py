@@ -113,6 +113,11 @@ class SearchSpace:
     #: the start): ``planner.prefer_sequences``, :mod:`affexp.planning.canonical`.
     redundant: np.ndarray | None = None
 
+    @property
+    def checks_spent(self) -> bool:
+        """The plan check's budget (``max_plans_checked``) is used up: no later plan can be accepted."""
+        return self.check is not None and self.check.spent
+
     @classmethod
     def build(cls, model: Predictor, goal: Goal, *, compact: bool = True, noop_tolerance: float | None = 0.02,
               merge_tolerance: float | None = 1e-6) -> "SearchSpace":

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 from affexp import registry
+from affexp.errors import ConfigError
 from affexp.features.layout import Block, FeatureLayout
-from affexp.planning.canonical import redundant_steps
+from affexp.planning.canonical import redundant_steps, reversals
 from affexp.planning.goals import Goal
 
 LAYOUT = FeatureLayout([
@@ -65,7 +66,6 @@ def test_three_moves_take_the_learned_pair_first(strategy: str) -> None:
 
 
 def test_a_bad_value_fails_in_one_line() -> None:
-    from affexp.errors import ConfigError
     with pytest.raises(ConfigError, match="prefer_sequences must be true or false"):
         registry.build("planner", {"name": "bfs", "prefer_sequences": "yes"})
 
@@ -123,6 +123,5 @@ def test_turning_back_is_not_a_way_past_the_box() -> None:
     best = registry.build("planner", {"name": "best_first", "skip_reversals": True}).plan(ForgetfulPredictor(), start, goal)
     assert best.actions == ["turn-left", "move-forward", "turn-right"]
     # the pairs come from what the model says the actions usually do
-    from affexp.planning.canonical import reversals
     assert reversals(ForgetfulPredictor(), LAYOUT, 0.02) == {("turn-left", "turn-right"), ("turn-right", "turn-left")}
     assert reversals(MovesPredictor(), LAYOUT, 0.02) == frozenset()        # no mean_effect: nothing skipped
