@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from affexp.data.matrix import read_block
-from affexp.errors import DataError
+from affexp.errors import ConfigError, DataError
 from affexp.features.layout import FeatureLayout
 from affexp.learning import relevance, weighting
 from affexp.learning.components import build_classifier, build_clusterer, build_effect_predictor, describe
@@ -133,6 +133,7 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
 
     x = read_block(entities, rows, rel_entity).astype(np.float64)
     clf_seed = _seed(seed, action, 3)
+    classifier = settings.classifier_for(action, classifier)
 
     def make() -> Any:
         return build_classifier(classifier, clf_seed)
@@ -169,6 +170,7 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
         "relevant_entity_features": int(rel_entity.size),
         "relevant_entity_groups": weighting.relevant_groups(layout, rel_entity),
         "n_classes": k,
+        "classifier": describe("classifier", classifier)["name"],
         "class_sizes": np.bincount(labels, minlength=k).tolist(),
         "evaluation": scores["method"],
         "accuracy": scores["accuracy"],
@@ -198,6 +200,12 @@ def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.
     per_action: dict[str, Any] = {}
     start = time.perf_counter()
     order = _ordered_actions(actions)
+    unknown = sorted(set(s.action_classifiers) - set(order))
+    if unknown:
+        raise ConfigError(f"learn.action_classifiers names action(s) {unknown} that the dataset does not have; "
+                          f"its actions are {', '.join(order)}")
+    for a, cfg in s.action_classifiers.items():
+        build_classifier(cfg, 0)   # an unknown name or bad parameter fails before minutes of fitting
     with Progress("learn", len(order), "actions", interval=0, bar=False) as progress:
         for a in order:
             rows = np.flatnonzero(actions == a)

@@ -5,7 +5,7 @@ A report is a plain dict (logged to MLflow as JSON, saved inside the model)::
     {"clusterer": {...}, "classifier": {...}, "settings": {...},
      "actions": {action: {"instances", "relevant_effect_features", "relevant_effect_fraction",
                           "relevant_effect_groups", "relevant_entity_features",
-                          "relevant_entity_groups", "n_classes", "class_sizes",
+                          "relevant_entity_groups", "n_classes", "classifier", "class_sizes",
                           "evaluation", "accuracy", "n_test", "confusion"}}}
 """
 
@@ -51,5 +51,8 @@ def summary_table(report: Mapping[str, Any]) -> str:
     clus = report.get("clusterer", {}).get("name", "?")
     clf = report.get("classifier", {}).get("name", "?")
     proto = report.get("settings", {}).get("prototype", "?")
+    own = {a: r["classifier"] for a, r in report["actions"].items() if r.get("classifier") not in (None, clf)}
+    if own:   # learn.action_classifiers
+        clf += "; " + ", ".join(f"{a}: {name}" for a, name in own.items())
     title = f"learned affordances (clusterer={clus}, classifier={clf}, prototype={proto})"
     return format_table(head, rows, title=title)

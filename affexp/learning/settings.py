@@ -41,6 +41,7 @@ class LearnSettings:
     instances_per_class: int | None = None
     prototype: str = "mean"
     class_weight: str | None = None
+    action_classifiers: Mapping[str, Any] = field(default_factory=dict)
     relieff: ReliefSettings = field(default_factory=ReliefSettings)
     holdout: float = 0.25
     cv_folds: int = 0
@@ -78,6 +79,11 @@ class LearnSettings:
                                                    for v in rmc.values()):
             raise ConfigError(f"learn.relevance_max_change must map feature kinds (scan.min, ...) to numbers in the "
                               f"feature's unit (metres for distances), got {rmc!r}")
+        per_action = d.get("action_classifiers") or {}
+        if not isinstance(per_action, Mapping) or not all(
+                isinstance(v, str) or (isinstance(v, Mapping) and "name" in v) for v in per_action.values()):
+            raise ConfigError(f"learn.action_classifiers must map action names to a classifier name or a mapping "
+                              f"with a name (e.g. {{lift: knn}}), got {per_action!r}")
         null = d.get("null_effect")
         out = cls(
             change_threshold=float(d.get("change_threshold", 0.02)),
@@ -90,6 +96,7 @@ class LearnSettings:
             instances_per_class=None if d.get("instances_per_class") is None else int(d["instances_per_class"]),
             prototype=str(d.get("prototype", "mean")),
             class_weight=None if d.get("class_weight") is None else str(d["class_weight"]),
+            action_classifiers={str(a): (v if isinstance(v, str) else dict(v)) for a, v in per_action.items()},
             relieff=ReliefSettings(**{k: int(v) for k, v in rel.items()}),
             holdout=float(d.get("holdout", 0.25)),
             cv_folds=int(d.get("cv_folds", 0)),
@@ -131,4 +138,9 @@ class LearnSettings:
         d["group_weights"] = dict(self.group_weights)
         d["kind_weights"] = dict(self.kind_weights)
         d["relevance_max_change"] = dict(self.relevance_max_change)
+        d["action_classifiers"] = dict(self.action_classifiers)
         return d
+
+    def classifier_for(self, action: str, default: Mapping[str, Any] | str) -> Mapping[str, Any] | str:
+        """The classifier config of ``action``: its ``action_classifiers`` entry, else ``default``."""
+        return self.action_classifiers.get(action, default)

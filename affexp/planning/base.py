@@ -12,10 +12,12 @@ Both ``bfs`` and ``best_first`` take ``max_depth``, the budget (``max_nodes``,
 from __future__ import annotations
 
 import inspect
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from affexp.errors import ConfigError
 from affexp.planning import budget as bud
 from affexp.planning.canonical import redundant_steps, reversals
 from affexp.planning.expansion import check_batch_size, check_max_depth
@@ -47,7 +49,7 @@ class BudgetedSearch:
     min_agreement: float | None
     rollouts: int
     max_plans_checked: int | None
-    prefer_sequences: bool
+    prefer_sequences: bool | list[str]
     skip_reversals: bool
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
@@ -60,8 +62,12 @@ class BudgetedSearch:
         bud.check_params(self.name, self.max_nodes, self.max_memory_mb)
         for key in ("compact", "prune_noops", "merge_states"):
             check_flag(getattr(self, key), key, self.name)
-        for key in ("prefer_sequences", "skip_reversals"):
-            check_flag(getattr(self, key, False), key, self.name)
+        check_flag(getattr(self, "skip_reversals", False), "skip_reversals", self.name)
+        prefer = getattr(self, "prefer_sequences", False)
+        if not isinstance(prefer, bool) and not (isinstance(prefer, Sequence) and not isinstance(prefer, str)
+                                                 and all(isinstance(s, str) for s in prefer)):
+            raise ConfigError(f"planner {self.name!r} prefer_sequences must be true, false or a list of sequence "
+                              f"behaviours (e.g. [move-forward+move-forward]), got {prefer!r}")
         check_tolerance(self.noop_tolerance, "noop_tolerance", self.name)
         check_tolerance(self.merge_tolerance, "merge_tolerance", self.name, MIN_MERGE_TOLERANCE)
         check_agreement(getattr(self, "min_agreement", None), getattr(self, "rollouts", 5), self.name,

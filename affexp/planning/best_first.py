@@ -63,7 +63,7 @@ class BestFirstSearch(BudgetedSearch):
                  max_memory_mb: float = 512, batch_size: int | None = None, compact: bool = True,
                  prune_noops: bool = True, noop_tolerance: float = NOOP_TOLERANCE, merge_states: bool = True,
                  merge_tolerance: float = MERGE_TOLERANCE, min_agreement: float | None = None, rollouts: int = 5,
-                 max_plans_checked: int | None = None, prefer_sequences: bool = False,
+                 max_plans_checked: int | None = None, prefer_sequences: bool | list[str] = False,
                  skip_reversals: bool = False):
         self.max_depth = max_depth
         self.weight = weight

@@ -19,7 +19,12 @@ in which the sequence starts one step earlier (``move-forward move-forward`` ->
 ``move-forward+move-forward``; ``move-forward move-forward+move-forward`` ->
 ``move-forward+move-forward move-forward``; ``turn-left move-forward`` ->
 ``turn-left+move-forward``). Only atomic steps are joined; macros
-(``macro:...``, :mod:`affexp.sequences`) are left alone.
+(``macro:...``, :mod:`affexp.sequences`) are left alone. ``prefer_sequences`` may also list
+the sequences to prefer: with ``[move-forward+move-forward]`` the development set's advance
+misses of that shape got detours (advance 82 -> 90 % with ``skip_reversals``), while
+``turn-left move-forward`` stays plannable - its chained prediction reached approach goals
+that the learned ``turn-left+move-forward`` was not predicted to reach (all sequences
+preferred: approach 58 -> 52 %).
 
 With ``skip_reversals`` the search skips a step that starts by undoing the atomic step
 before it: two atomic actions whose mean effects on the encoders cancel, as the robot
@@ -34,11 +39,12 @@ move-forward+move-forward``: 4 of the 12 advance plans that missed, 12 of 14 wit
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from typing import Any
 
 import numpy as np
 
+from affexp.errors import ConfigError
 from affexp.features.layout import FeatureLayout
 from affexp.sequences.naming import SEPARATOR, is_macro, parse_behaviour
 
@@ -66,15 +72,30 @@ def reversals(model: Any, layout: FeatureLayout, tolerance: float) -> frozenset[
                      if np.abs(moves[p] + moves[q]).max(initial=0.0) <= tolerance)
 
 
-def redundant_steps(actions: Sequence[str], sequences: bool = True,
+def preferred_sequences(actions: Sequence[str], sequences: bool | Collection[str]) -> set[str]:
+    """The sequence behaviours among ``actions`` that ``prefer_sequences`` asks for: all of
+    them (True), none (False) or the listed ones (each must be one of the model's)."""
+    names = [str(a) for a in actions]
+    learned = {a for a in names if not is_macro(a) and not _atomic(a)}
+    if isinstance(sequences, bool):
+        return learned if sequences else set()
+    wanted = {str(s) for s in sequences}
+    unknown = sorted(wanted - learned)
+    if unknown:
+        raise ConfigError(f"planner.prefer_sequences lists {unknown}, which the model has not learned as sequences; "
+                          f"its sequences are {sorted(learned) or 'none'} (collect.sampler.sequences)")
+    return wanted
+
+
+def redundant_steps(actions: Sequence[str], sequences: bool | Collection[str] = True,
                     undo: frozenset[tuple[str, str]] = frozenset()) -> np.ndarray | None:
     """``(A + 1, A)`` bools: ``[p, a]`` is true when a step ``actions[a]`` after a step
-    ``actions[p]`` has a twin plan that predicts better - with ``sequences``, one that takes
-    a sequence behaviour one step earlier; with ``undo`` (pairs from :func:`reversals`), the
-    plan without the pair. The last row is the start node (nothing before it). None when
-    nothing is skipped."""
+    ``actions[p]`` has a twin plan that predicts better - with ``sequences`` (True: every
+    sequence behaviour, or a list of them), one that takes a sequence behaviour one step
+    earlier; with ``undo`` (pairs from :func:`reversals`), the plan without the pair. The
+    last row is the start node (nothing before it). None when nothing is skipped."""
     names = [str(a) for a in actions]
-    learned = {a for a in names if not is_macro(a) and not _atomic(a)} if sequences else set()
+    learned = preferred_sequences(names, sequences)
     if not learned and not undo:
         return None
     out = np.zeros((len(names) + 1, len(names)), dtype=bool)

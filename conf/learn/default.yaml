@@ -42,6 +42,10 @@ instances_per_class: null
 # seed 2's data: null-vs-lifted balanced accuracy 0.56 plain, 0.79 balanced; seeds 0/1
 # 0.91-0.92 either way). null: the thesis' unweighted fit.
 class_weight: null
+# Not in the thesis: a classifier of its own for some actions, by name or as a config like
+# conf/classifier/<name>.yaml, e.g. {lift: {name: knn, n_neighbors: 5, weights: distance}}.
+# null: every action uses the classifier config group's (classifier=svm), as the thesis does.
+action_classifiers: null
 
 # 6.2.2: the effect prototype added to an entity to predict the next one: "mean" of the
 # class, or "medoid" (the member closest to the mean). The thesis found the mean too weak

@@ -61,7 +61,8 @@ rollouts: 5
 max_plans_checked: null
 # With sequence behaviours (collect.sampler.sequences): skip a step that, with the atomic
 # action before it, starts a learned sequence - the twin plan taking the sequence one step
-# sooner predicts it from a less drifted entity (affexp/planning/canonical.py). false: every
+# sooner predicts it from a less drifted entity (affexp/planning/canonical.py). true: every
+# learned sequence; a list: only those (e.g. [move-forward+move-forward]); false: every
 # order is searched.
 prefer_sequences: false
 # Skip a step that starts by undoing the atomic step before it (two actions whose mean

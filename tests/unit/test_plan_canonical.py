@@ -65,9 +65,29 @@ def test_three_moves_take_the_learned_pair_first(strategy: str) -> None:
     assert canonical.nodes_expanded <= plain.nodes_expanded
 
 
+def test_a_list_prefers_only_the_listed_sequences() -> None:
+    table = redundant_steps(ACTIONS, sequences=["move-forward+move-forward"])
+    skipped = {ACTIONS[p] if p < len(ACTIONS) else "start": [ACTIONS[a] for a in np.flatnonzero(row)]
+               for p, row in enumerate(table)}
+    assert skipped["move-forward"] == ["move-forward", "move-forward+move-forward"]
+    assert skipped["turn-left"] == []              # turn-left+move-forward is not listed: "turn-left move-forward" stays
+    assert redundant_steps(ACTIONS, sequences=[]) is None
+
+
+def test_a_listed_sequence_plans_like_true_for_that_sequence() -> None:
+    goal = Goal.from_config(ADVANCE, LAYOUT)
+    listed = registry.build("planner", {"name": "bfs", "prefer_sequences": ["move-forward+move-forward"]})
+    assert listed.plan(MovesPredictor(), np.zeros(LAYOUT.n_features), goal).actions == \
+        ["move-forward+move-forward", "move-forward"]
+
+
 def test_a_bad_value_fails_in_one_line() -> None:
-    with pytest.raises(ConfigError, match="prefer_sequences must be true or false"):
+    with pytest.raises(ConfigError, match="prefer_sequences must be true, false or a list of sequence behaviours"):
         registry.build("planner", {"name": "bfs", "prefer_sequences": "yes"})
+    goal = Goal.from_config(ADVANCE, LAYOUT)
+    unknown = registry.build("planner", {"name": "bfs", "prefer_sequences": ["turn-right+move-forward"]})
+    with pytest.raises(ConfigError, match=r"lists \['turn-right\+move-forward'\], which the model has not learned"):
+        unknown.plan(MovesPredictor(), np.zeros(LAYOUT.n_features), goal)
 
 
 class ForgetfulPredictor:
