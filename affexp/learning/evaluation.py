@@ -29,9 +29,21 @@ def balanced_weights(y: np.ndarray) -> np.ndarray:
     return (len(y) / (len(counts) * counts))[inverse]
 
 
+def _fewer_neighbors(est: Any, n_samples: int) -> None:
+    """Lower a k-NN's ``n_neighbors`` (or a pipeline step's) to ``n_samples``: a small dataset
+    (``debug=tiny``, or an action's held-out split) has fewer instances than k, which
+    scikit-learn refuses at predict time."""
+    params = est.get_params(deep=True) if hasattr(est, "get_params") else {}
+    low = {k: n_samples for k, v in params.items()
+           if (k == "n_neighbors" or k.endswith("__n_neighbors")) and isinstance(v, int) and v > n_samples}
+    if low:
+        est.set_params(**low)
+
+
 def _weighted_fit(est: Any, X: np.ndarray, y: np.ndarray, class_weight: str | None) -> Any:
     """``est.fit(X, y)`` with balanced sample weights when asked and the estimator (or a
     pipeline's final step) takes them; estimators that cannot weigh (k-NN) fit unweighted."""
+    _fewer_neighbors(est, len(X))
     if class_weight is None:
         return est.fit(X, y)
     final_name, final = (est.steps[-1] if isinstance(est, Pipeline) else (None, est))

@@ -26,6 +26,15 @@ learn:
   # bring anything there (multi-step lift and stack plans). Development set, seed 0:
   # success 44.5 -> 52.0 %, right decisions 56.2 -> 60.8 % (docs/science.md).
   relevance_max_change: {scan.min: 2.0, scan.max: 2.0, scan.mean: 2.0}
+  # Lift's effect class by its five nearest training situations (distance-weighted k-NN on
+  # the relevant entity features) instead of the SVM: on the development set the SVM called
+  # 3 of the 23 boxes right under the magnet "not lifted" whose nearest instances had been
+  # lifted (the plan check, which replays those instances, agreed 3-4 of 5), so no plan was
+  # ever checked. k-NN says "lifted" on all 23 and on none of the 7 spheres there; the other
+  # actions keep the SVM (k-NN for every action: advance lost 13 of ~50 scenes). Development
+  # set, seed 0: lift 54 -> 64 %, right decisions 70.8 -> 72.3 %, no new false plan.
+  action_classifiers:
+    lift: {name: knn, n_neighbors: 5, weights: distance}
 collect:
   sampler:
     # Three sequence behaviours tried in every setting besides the five actions, learned and
@@ -58,3 +67,11 @@ planner:
   # Development set, seed 0: advance 74 -> 82 %, right decisions 70.0 -> 70.8 %, executed
   # plans reaching the goal 82 -> 84 %, stack negatives with a plan 20 -> 15 %.
   skip_reversals: true
+  # Two moves forward are planned as the learned pair first (move-forward+move-forward
+  # move-forward, not move-forward move-forward+move-forward): the pair is then predicted
+  # from the real view, where the box ahead is, not from a predicted one
+  # (affexp/planning/canonical.py). Only this sequence: preferring turn-then-move too lost
+  # approach scenes that "turn-left move-forward" reached (approach 58 -> 52 %). Development
+  # set, seed 0: advance 82 -> 90 %, stack negatives with a plan 15 -> 10 %, right decisions
+  # 70.8 -> 72.7 %, nothing lost.
+  prefer_sequences: [move-forward+move-forward]

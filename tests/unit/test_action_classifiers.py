@@ -65,3 +65,12 @@ def test_unknown_actions_and_classifier_names_fail_before_fitting(data, bad, mes
 def test_a_malformed_mapping_is_a_config_error(bad):
     with pytest.raises(ConfigError, match="learn.action_classifiers must map action names"):
         LearnSettings.from_mapping({"action_classifiers": bad})
+
+
+def test_a_knn_on_fewer_instances_than_its_k_still_fits_and_predicts() -> None:
+    from affexp.learning.components import build_classifier
+    from affexp.learning.evaluation import fit_or_constant
+    X, y = np.arange(8.0).reshape(4, 2), np.array([0, 0, 1, 1])
+    clf = fit_or_constant(lambda: build_classifier({"name": "knn", "n_neighbors": 5}, 0), X, y, "balanced")
+    assert clf.n_neighbors == 4
+    np.testing.assert_array_equal(clf.predict(X[:1]), [0])
