@@ -44,7 +44,6 @@ from typing import Any
 
 import numpy as np
 
-from affexp.errors import ConfigError
 from affexp.features.layout import FeatureLayout
 from affexp.sequences.naming import SEPARATOR, is_macro, parse_behaviour
 
@@ -74,17 +73,14 @@ def reversals(model: Any, layout: FeatureLayout, tolerance: float) -> frozenset[
 
 def preferred_sequences(actions: Sequence[str], sequences: bool | Collection[str]) -> set[str]:
     """The sequence behaviours among ``actions`` that ``prefer_sequences`` asks for: all of
-    them (True), none (False) or the listed ones (each must be one of the model's)."""
+    them (True), none (False) or the listed ones. A listed sequence the model has not learned
+    is left out - there is no twin plan to prefer - so ``method=affexp`` with
+    ``collect.sampler.sequences=[]`` plans as before."""
     names = [str(a) for a in actions]
     learned = {a for a in names if not is_macro(a) and not _atomic(a)}
     if isinstance(sequences, bool):
         return learned if sequences else set()
-    wanted = {str(s) for s in sequences}
-    unknown = sorted(wanted - learned)
-    if unknown:
-        raise ConfigError(f"planner.prefer_sequences lists {unknown}, which the model has not learned as sequences; "
-                          f"its sequences are {sorted(learned) or 'none'} (collect.sampler.sequences)")
-    return wanted
+    return {str(s) for s in sequences} & learned
 
 
 def redundant_steps(actions: Sequence[str], sequences: bool | Collection[str] = True,

@@ -84,10 +84,16 @@ def test_a_listed_sequence_plans_like_true_for_that_sequence() -> None:
 def test_a_bad_value_fails_in_one_line() -> None:
     with pytest.raises(ConfigError, match="prefer_sequences must be true, false or a list of sequence behaviours"):
         registry.build("planner", {"name": "bfs", "prefer_sequences": "yes"})
+
+
+
+def test_a_listed_sequence_the_model_lacks_changes_nothing() -> None:
     goal = Goal.from_config(ADVANCE, LAYOUT)
     unknown = registry.build("planner", {"name": "bfs", "prefer_sequences": ["turn-right+move-forward"]})
-    with pytest.raises(ConfigError, match=r"lists \['turn-right\+move-forward'\], which the model has not learned"):
-        unknown.plan(MovesPredictor(), np.zeros(LAYOUT.n_features), goal)
+    plain = registry.build("planner", {"name": "bfs"})
+    start = np.zeros(LAYOUT.n_features)
+    assert unknown.plan(MovesPredictor(), start, goal).actions == plain.plan(MovesPredictor(), start, goal).actions
+    assert redundant_steps(ACTIONS[:5], sequences=["move-forward+move-forward"]) is None
 
 
 class ForgetfulPredictor:
