@@ -11,7 +11,8 @@ moves from the real entity; the same moves split so that the sequence comes seco
 it from a predicted entity, which drifts off the data - on the development set (seed 2027),
 ``move-forward move-forward+move-forward`` drove into the box ahead in 5 of the 12 advance
 scenes that missed. Measured there, skipping that shape made the search find worse plans
-instead (right decisions 70.0 -> 68.5 %), so ``prefer_sequences`` is off by default.
+instead (right decisions 70.0 -> 68.5 %), so preferring *every* sequence is not the
+default; ``method=affexp`` prefers only ``move-forward+move-forward`` (below).
 
 With ``prefer_sequences`` the search skips a step whose first atomic action, together with
 the atomic action before it, is one of the model's sequence behaviours: that plan has a twin
