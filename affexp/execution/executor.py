@@ -82,6 +82,7 @@ class Executor:
     monitor_mode: str = "next"
     max_replans: int = 0
     recorder: ExecutionRecorder | None = None
+    monitor_slack: float = 0.0
 
     def perceive(self) -> np.ndarray:
         return np.asarray(self.extractor.transform([self.simulator.observe()])[0])
@@ -123,7 +124,8 @@ class Executor:
         """Run ``plan`` from step ``first``; returns the last perceived entity and the step
         after which it stopped on a detection (None: it ran to its end or was stopped by
         physics; it stops on detections only with ``stop_on_detection``)."""
-        monitor = Monitor(self.model, plan, entity, self.monitor_mode, plan_index=index, goal=goal, origin=origin)
+        monitor = Monitor(self.model, plan, entity, self.monitor_mode, plan_index=index, goal=goal, origin=origin,
+                          end_slack=self.monitor_slack)
         for k in range(first, len(plan.steps)):
             step = plan.steps[k]
             t = time.perf_counter()

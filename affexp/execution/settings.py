@@ -18,6 +18,7 @@ class ExecuteSettings:
 
     scenarios: str = "sample_plans"
     monitor: str = "next"
+    monitor_slack: float = 0.0
     replan: bool = False
     max_replans: int = 2
     record: bool = True
@@ -35,6 +36,9 @@ class ExecuteSettings:
             raise ConfigError(f"execute.scenarios must be a file name, a path or a generator name, got {s.scenarios!r}")
         if s.monitor not in MODES:
             raise ConfigError(f"execute.monitor must be one of {', '.join(MODES)}, got {s.monitor!r}")
+        slack = s.monitor_slack
+        if isinstance(slack, bool) or not isinstance(slack, (int, float)) or not 0 <= slack < 1:
+            raise ConfigError(f"execute.monitor_slack must be a number in [0, 1) (goal scales), got {slack!r}")
         for key in ("replan", "record"):
             if not isinstance(getattr(s, key), bool):
                 raise ConfigError(f"execute.{key} must be true or false, got {getattr(s, key)!r}")

@@ -133,7 +133,8 @@ class _Run:
         self.planner_cfg = _node(cfg, "planner")
         self.base_seed = int(cfg.get("seed", 0))
         self.extractor = registry.build("features", _node(cfg, "features"))
-        self.executor = Executor(sim, self.extractor, model, settings.monitor, settings.max_replans, rec)
+        self.executor = Executor(sim, self.extractor, model, settings.monitor, settings.max_replans, rec,
+                                 monitor_slack=float(settings.monitor_slack))
 
     def _reset(self, i: int, scenario: Scenario, seed: int, label: str) -> GroundTruth:
         self.sim.set_recorder(self.rec.start_scenario(i, label) if self.rec.enabled else None)

@@ -14,6 +14,10 @@ scenarios: sample_plans
 # end (after the last step: when the perceived goal features miss it); effect ids change
 # for reasons the goal does not care about (where an object shows), goal features do not.
 monitor: next
+# With monitor=goal: how far (in the goal's scales, affexp/planning/goals.py) what is
+# perceived after the last step may miss the goal before the monitor calls the plan failed.
+# 0 is the strict test; method=affexp sets its own value and says why.
+monitor_slack: 0.0
 
 # Plan again from what is perceived when the monitor detects a failure. Off by default to
 # match the thesis, which only detected failures. When on, each scenario whose monitor

@@ -48,6 +48,13 @@ collect:
     sequences: [move-forward+move-forward, turn-left+move-forward, turn-right+move-forward]
 execute:
   monitor: goal
+  # After the last step a miss of up to 0.1 of the goal's scale is no failure. The feature
+  # bounds are tighter than the ground truth they stand for: approach asks for -15 cm in the
+  # closest range (scale 0.4 m, so 4 cm of slack), and an object at the ground truth's 35 cm
+  # limit reads -11 to -14 cm in DART. Development set (2027, seed 0): the approach plans
+  # that reached the object and were still called failed ended at -12.7 to -13.1 cm, the
+  # failed ones at -0.4 to -0.9 cm; advance's 8 cm tolerance gets 8 mm of slack.
+  monitor_slack: 0.1
 # The plan check (affexp/planning/plan_check.py): a plan counts only if at least 3 of its 5
 # replays with the most similar training instances reach the goal too. Chosen on the
 # development set (seed 2027, docs/science.md): 0.6 cut the plans on approach and stack

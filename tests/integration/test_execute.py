@@ -131,6 +131,26 @@ def test_goal_monitor_flags_a_blocked_move_and_stays_quiet_on_a_free_run(scripte
     assert blocked.detections[-1].action == "(end)"
 
 
+def test_goal_monitor_slack_forgives_a_near_miss_after_the_last_step_only(scripted):
+    from affexp.planning.goals import Goal
+
+    sim, ext, model = scripted
+    goal = Goal.from_config(ADVANCE_1M2, model.layout)  # within 1.12-1.28 m, scale 0.08 m
+    gt, e0 = _start(sim, ext, Scene())
+    plan = forward_plan(model, e0, 3)
+
+    def run(box_x, slack):
+        box = SceneObject("box", (0.2, 0.2, 0.2), (box_x, 0.0), mass=6.0)
+        gt, _ = _start(sim, ext, Scene((box,)))
+        return Executor(sim, ext, model, "goal", monitor_slack=slack).run(plan, e0, gt, goal=goal)
+
+    # the box stops the last move at 1.10 m: 2 cm (0.25 scales) short of the goal
+    assert run(1.425, 0.0).monitor == ["ok", "ok", "failed"]
+    assert run(1.425, 0.3).monitor == ["ok", "ok", "ok"]
+    # stopped at 0.975 m the miss is 1.8 scales: a failure whatever the slack below 1
+    assert run(1.30, 0.9).monitor == ["ok", "ok", "failed"]
+
+
 def test_goal_monitor_ignores_what_the_goal_does_not_measure(scripted):
     from affexp.planning.goals import Goal
 

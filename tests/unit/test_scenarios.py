@@ -109,7 +109,9 @@ def test_execute_settings_checked():
     s = ExecuteSettings.from_config({"scenarios": "sample_plans", "monitor": "all", "replan": True})
     assert s.monitor == "all" and s.replan and s.max_replans == 2
     for bad, match in [({"monitor": "some"}, "execute.monitor"), ({"max_replans": -1}, "max_replans"),
-                       ({"replan": "yes"}, "execute.replan"), ({"colour": 1}, "unknown execute key")]:
+                       ({"replan": "yes"}, "execute.replan"), ({"colour": 1}, "unknown execute key"),
+                       ({"monitor_slack": 1.0}, "monitor_slack"), ({"monitor_slack": -0.1}, "monitor_slack"),
+                       ({"monitor_slack": "some"}, "monitor_slack")]:
         with pytest.raises(ConfigError, match=match):
             ExecuteSettings.from_config(bad)
 
