@@ -25,6 +25,8 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
 fi
 if [ "${1:-}" = "test" ]; then
     shift
-    exec "$VENV/bin/python" -m pytest "$@"
+    # One worker per core; a test file stays on one worker, so its module fixtures (a
+    # learned model, a Ray cluster) are built once. "./run.sh test -n 0" runs in one process.
+    exec "$VENV/bin/python" -m pytest -n "${AFFEXP_TEST_WORKERS:-auto}" --dist loadfile "$@"
 fi
 exec "$VENV/bin/affexp" "$@"

@@ -124,17 +124,17 @@ def test_a_search_too_deep_for_memory_ends_at_its_budget(learned, tmp_path):
     """`planner.max_depth=100` used to be killed by the kernel's OOM killer: the search stops
     at the planner's memory budget with a plan message, and the job ends normally. A dozen
     settings make a model whose trees can grow by as few as two nodes a level (most states
-    merge), so the depth asked for is far beyond what 16 MB hold (2 262 nodes)."""
+    merge), so the depth asked for is far beyond what 4 MB hold (about 560 nodes)."""
     _, _, model = learned
     out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", "recording.enabled=false",
-                   "planner.max_depth=2000", "planner.max_memory_mb=16"], tmp_path, timeout=300)
+                   "planner.max_depth=2000", "planner.max_memory_mb=4"], tmp_path, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "Traceback" not in out.stderr
     results = next(ln.split(": ", 1)[1] for ln in out.stdout.splitlines() if ln.startswith("results: "))
     lines = [json.loads(ln) for ln in Path(results).read_text().splitlines()]
     assert lines and {r["plan_status"] for r in lines} <= {"found", "no_plan", "budget_exhausted"}, lines
     stopped = [r["plan_message"] for r in lines if r["plan_status"] == "budget_exhausted"]
-    assert stopped and all("planner.max_memory_mb=16 holds" in m for m in stopped), [r["plan_message"] for r in lines]
+    assert stopped and all("planner.max_memory_mb=4 holds" in m for m in stopped), [r["plan_message"] for r in lines]
     assert out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
 
 
