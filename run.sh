@@ -27,10 +27,6 @@ if [ "${1:-}" = "test" ]; then
     shift
     # One worker per core; a test file stays on one worker, so its module fixtures (a
     # learned model, a Ray cluster) are built once. "./run.sh test -n 0" runs in one process.
-    # One BLAS/OpenMP thread per process: with a worker per core, more threads only spin
-    # against each other (set the variables yourself to override).
-    export OMP_NUM_THREADS="${OMP_NUM_THREADS:-1}" OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
-    export MKL_NUM_THREADS="${MKL_NUM_THREADS:-1}"
     exec "$VENV/bin/python" -m pytest -n "${AFFEXP_TEST_WORKERS:-auto}" --dist loadfile "$@"
 fi
 exec "$VENV/bin/affexp" "$@"
