@@ -16,6 +16,7 @@ Mistakes in values (``seed=-1``) are caught by the job before it starts its MLfl
 
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -48,6 +49,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        # The job is over; what is left is the interpreter's exit, whose module teardown runs
+        # full garbage collections over the millions of objects of ~4 000 imported modules
+        # (MLflow, scikit-learn, Hydra): 1.5-2.5 s a job, measured. Frozen objects are left to
+        # the OS instead. Files and runs are closed by then, and atexit handlers still run.
+        gc.freeze()
 
 
 def _run_hydra(args: list[str]) -> int:

@@ -26,37 +26,70 @@ def _pyplot() -> Any:
     return plt
 
 
+#: The colour between tiles (white means "none" in the tiles themselves).
+GAP_COLOUR = "#c8d2dc"
+
+
 def _grid_kinds(model: AffordanceModel) -> list[str]:
     return [b.kind for b in model.layout.blocks if len(b.shape) >= 2]
 
 
+def _tiles(tiles: Sequence[Sequence[np.ndarray]]) -> tuple[np.ndarray, list[float], list[float]]:
+    """One image of equally shaped 2-D ``tiles[row][col]``, a NaN line between neighbours, and
+    the centres of the tile rows and columns (for tick labels).
+
+    One image on one axes instead of one axes per tile: matplotlib's cost is per axes (about
+    35 ms each to build and draw), and the learn stage logs these figures in every job.
+    """
+    h, w = np.asarray(tiles[0][0]).shape
+    rows, cols = len(tiles), len(tiles[0])
+    out = np.full((rows * (h + 1) - 1, cols * (w + 1) - 1), np.nan)
+    for r, row in enumerate(tiles):
+        for c, tile in enumerate(row):
+            out[r * (h + 1):r * (h + 1) + h, c * (w + 1):c * (w + 1) + w] = tile
+    return out, [r * (h + 1) + (h - 1) / 2 for r in range(rows)], [c * (w + 1) + (w - 1) / 2 for c in range(cols)]
+
+
+def _show_tiles(ax: Any, image: np.ndarray, cmap: Any, vmin: float, vmax: float, row_centres: list[float],
+                row_labels: list[str], col_centres: list[float], col_labels: list[str]) -> None:
+    cmap = cmap.with_extremes(bad=GAP_COLOUR)
+    ax.imshow(image, cmap=cmap, vmin=vmin, vmax=vmax, interpolation="nearest")
+    ax.set_yticks(row_centres, row_labels, fontsize=8)
+    ax.set_xticks(col_centres, col_labels, fontsize=8)
+    ax.xaxis.tick_top()
+    ax.tick_params(length=0)
+    for side in ax.spines.values():
+        side.set_visible(False)
+
+
 def relevant_cells(model: AffordanceModel, which: str = "effect") -> Any:
-    """One row per action, one column per grid kind: relevant features per cell."""
+    """One tile row per action, one tile column per grid kind: the fraction of a cell's
+    features that are relevant (white: none, black: all). Features outside the grids are
+    listed to the right of their action's row."""
     plt = _pyplot()
     kinds = _grid_kinds(model)
-    fig, axes = plt.subplots(len(model.actions), max(1, len(kinds)), squeeze=False,
-                             figsize=(2.2 * max(1, len(kinds)), 2.2 * len(model.actions)))
-    for r, a in enumerate(model.actions):
+    rows, others = [], []
+    for a in model.actions:
         m = model[a]
         mask = np.zeros(model.layout.n_features)
         mask[m.relevant_effect if which == "effect" else m.relevant_entity] = 1.0
-        others = [model.layout.name(i) for i in np.flatnonzero(mask)
-                  if not any(model.layout.name(i).startswith(k + "[") for k in kinds)]
-        for c, kind in enumerate(kinds):
+        others.append([model.layout.name(i) for i in np.flatnonzero(mask)
+                       if not any(model.layout.name(i).startswith(k + "[") for k in kinds)])
+        row = []
+        for kind in kinds:
             grid = model.layout.grid(kind, mask)
-            counts = grid.reshape(grid.shape[:2] + (-1,)).sum(axis=2)
             depth = int(np.prod(grid.shape[2:], dtype=int))
-            ax = axes[r, c]
-            ax.imshow(counts, cmap="Greys", vmin=0, vmax=max(1, depth), interpolation="nearest")
-            ax.set_xticks([])
-            ax.set_yticks([])
-            if r == 0:
-                ax.set_title(kind, fontsize=8)
-            if c == 0:
-                ax.set_ylabel(a, fontsize=8)
-        axes[r, -1].text(1.05, 0.5, "\n".join(others) or "", transform=axes[r, -1].transAxes, fontsize=6, va="center")
+            row.append(grid.reshape(grid.shape[:2] + (-1,)).sum(axis=2) / max(1, depth))
+        rows.append(row)
+    fig = plt.figure(figsize=(2.2 * max(1, len(kinds)) + 1.6, 2.2 * len(model.actions) + 0.4))
+    ax = fig.add_axes((0.16, 0.02, 0.68, 0.9))
+    if kinds:
+        image, row_at, col_at = _tiles(rows)
+        _show_tiles(ax, image, plt.get_cmap("Greys"), 0.0, 1.0, row_at, list(model.actions), col_at, kinds)
+        ax.set_anchor("N")  # the tiles under the title, the spare height below
+        for y, names in zip(row_at, others):
+            ax.text(image.shape[1] + 2, y, "\n".join(names), fontsize=6, va="center")
     fig.suptitle(f"relevant {which} features per cell", fontsize=10)
-    fig.tight_layout()
     return fig
 
 
@@ -75,14 +108,7 @@ def effect_classes(model: AffordanceModel, action: str, *, classes: Sequence[int
     plt = _pyplot()
     m = model[action]
     classes = list(classes) if classes is not None else largest_classes(model, action)
-    cols = (1 if positions is not None else 0) + 2
-    fig, axes = plt.subplots(len(classes), cols, squeeze=False, figsize=(2.4 * cols, 2.4 * len(classes)))
-    if positions is not None:  # one extent for every class: the whole interaction area
-        finite = np.asarray(positions, dtype=float)[np.isfinite(np.asarray(positions, dtype=float)).all(axis=1)]
-        lo, hi = (finite.min(axis=0), finite.max(axis=0)) if len(finite) else (np.zeros(2), np.ones(2))
-        pad = 0.05 * max(float((hi - lo).max()), 1e-3)
-    vmax = 1e-9
-    images = []
+    tiles, vmax = [], 1e-9
     for k in classes:
         pair = []
         for proto in (m.prototypes_mean, m.prototypes_medoid):
@@ -90,13 +116,20 @@ def effect_classes(model: AffordanceModel, action: str, *, classes: Sequence[int
             dense[m.relevant_effect] = proto[k]
             pair.append(model.layout.grid(kind, dense))
             vmax = max(vmax, float(np.abs(pair[-1]).max()))
-        images.append(pair)
-    for r, k in enumerate(classes):
-        c0 = 0
-        if positions is not None:
-            ax = axes[r, 0]
+        tiles.append(pair)
+    scatter = positions is not None
+    fig = plt.figure(figsize=(2.4 * (3 if scatter else 2), 2.4 * len(classes) + 0.4))
+    grid = fig.add_gridspec(len(classes), 3 if scatter else 2, left=0.1, right=0.98, bottom=0.04, top=0.9,
+                            wspace=0.35, hspace=0.3)
+    if scatter:  # one extent for every class: the whole interaction area
+        pos_all = np.asarray(positions, dtype=float)
+        finite = pos_all[np.isfinite(pos_all).all(axis=1)]
+        lo, hi = (finite.min(axis=0), finite.max(axis=0)) if len(finite) else (np.zeros(2), np.ones(2))
+        pad = 0.05 * max(float((hi - lo).max()), 1e-3)
+        for r, k in enumerate(classes):
+            ax = fig.add_subplot(grid[r, 0])
             members = m.rows[m.labels == k]
-            pos = np.asarray(positions)[members]
+            pos = pos_all[members]
             box = np.ones(len(members), bool) if boxes is None else np.asarray(boxes)[members].astype(bool)
             ax.scatter(pos[box, 1], pos[box, 0], marker="s", s=12, facecolors="none", edgecolors="k")
             ax.scatter(pos[~box, 1], pos[~box, 0], marker="o", s=12, facecolors="none", edgecolors="tab:blue")
@@ -107,16 +140,9 @@ def effect_classes(model: AffordanceModel, action: str, *, classes: Sequence[int
             ax.tick_params(labelsize=6)
             if r == 0:
                 ax.set_title("object positions", fontsize=8)
-            c0 = 1
-        for j, (title, img) in enumerate(zip(("mean", "medoid"), images[r])):
-            ax = axes[r, c0 + j]
-            ax.imshow(img, cmap="gray_r", vmin=-vmax, vmax=vmax, interpolation="nearest")
-            ax.set_xticks([])
-            ax.set_yticks([])
-            if r == 0:
-                ax.set_title(f"{title} prototype", fontsize=8)
-            if c0 + j == 0:
-                ax.set_ylabel(f"class {k}", fontsize=8)
+    ax = fig.add_subplot(grid[:, 1:] if scatter else grid[:, :])
+    image, row_at, col_at = _tiles(tiles)
+    _show_tiles(ax, image, plt.get_cmap("gray_r"), -vmax, vmax, row_at, [f"class {k}" for k in classes], col_at,
+                ["mean prototype", "medoid prototype"])
     fig.suptitle(f"{action}: effect classes ({kind} change)", fontsize=10)
-    fig.tight_layout()
     return fig

@@ -23,12 +23,20 @@ def compose_cfg(overrides: list[str]):
         return compose("config", overrides=["hydra.searchpath=[pkg://affexp_dart.conf]", *overrides])
 
 
+def collected(cfg, root: Path):
+    """The collect stage's dataset for ``cfg`` (in ``root/collect``)."""
+    return collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, root / "collect", tracker=Tracker.disabled(),
+                   recorder=Recorder.disabled(), progress=False)
+
+
+def fitted(cfg, dataset, root: Path):
+    """The learn stage's model of ``dataset`` with ``cfg``'s learning settings (in ``root/learn``)."""
+    return learn(dataset, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, root / "learn",
+                 tracker=Tracker.disabled(), effect_predictor_cfg=cfg.effect_predictor)
+
+
 def learned_model(cfg, root: Path):
-    quiet = Tracker.disabled()
-    ds = collect(cfg.collect, cfg.simulator, cfg.features, cfg.seed, root / "collect", tracker=quiet,
-                 recorder=Recorder.disabled(), progress=False)
-    return learn(ds, cfg.learn, cfg.clusterer, cfg.classifier, cfg.seed, root / "learn", tracker=quiet,
-                 effect_predictor_cfg=cfg.effect_predictor)
+    return fitted(cfg, collected(cfg, root), root)
 
 
 def scenario_file(tmp_path: Path, scenarios: list[dict]) -> str:

@@ -23,23 +23,34 @@ from affexp.simulators.behaviours import expand
 from affexp.stages.plan import plan as plan_stage
 from affexp.types import Scene, SceneObject
 
-from execute_support import CENTRED_BOX, CLEAR, SMALL_SCAN, compose_cfg, learned_model, scenario_file
+from execute_support import CENTRED_BOX, CLEAR, SMALL_SCAN, collected, compose_cfg, fitted, scenario_file
 
 # ------------------------------------------------------------- the DART world
-# 300 settings (the main job's size) at a 90 x 90 scan with the analytic ray caster, and
-# 8 effect classes per action (20 would leave a handful of instances each): about two
-# minutes on two cores, and enough for the model to tell a free move from a push.
-DART = ["simulator=dart", *SMALL_SCAN, "simulator.scanner.backend=analytic", "collect.settings=300",
-        "collect.workers=2", "collect.chunk_size=50", "collect.record_interactions=0", "clusterer.n_clusters=8",
+# One DART collection of the thesis' size (1 000 settings, its one-object sampler) at a
+# 90 x 90 scan with the analytic ray caster, learned twice: by the thesis' method (20 effect
+# classes, depth 5; figure 7.2 b is its result) and by affexp's default learning and
+# planning, for the executor tests. Collecting is most of the cost (about 170 of 270 s on two
+# cores), so the two models share it (a 300-setting collection of affexp's own sampler cost
+# ~150 s more).
+DART_THESIS = ["method=thesis", "simulator=dart", *SMALL_SCAN, "collect.settings=1000", "collect.workers=2",
+               "collect.record_interactions=0", "planner.max_depth=5"]
+DART = ["simulator=dart", *SMALL_SCAN, "simulator.scanner.backend=analytic",
         # a detour around an obstacle (turn, forward, turn back, forward) takes 4 actions
         "planner.max_depth=4"]
 
 
 @pytest.fixture(scope="session")
-def dart(tmp_path_factory):
+def dart_dataset(tmp_path_factory):
     pytest.importorskip("affexp_dart")
+    return collected(compose_cfg(DART_THESIS), tmp_path_factory.mktemp("dart-data"))
+
+
+@pytest.fixture(scope="session")
+def dart(dart_dataset, tmp_path_factory):
+    """affexp's default learning, on the thesis' sampler's data (so without the sequence
+    behaviours its own sampler adds: five actions, as in the thesis)."""
     cfg = compose_cfg(DART)
-    return cfg, learned_model(cfg, tmp_path_factory.mktemp("dart-model"))
+    return cfg, fitted(cfg, dart_dataset, tmp_path_factory.mktemp("dart-model"))
 
 
 def _dart_eval(dart, tmp_path, scenarios, *extra):
@@ -107,7 +118,7 @@ def test_dart_replanning_recovers_when_a_sphere_rolled_into_the_path(dart):
 
 @pytest.mark.dart
 def test_dart_evaluate_with_replanning_reports_both_ways(dart, tmp_path):
-    # Two scenes the 300-setting model plans for (advance in the clear, lift of the box under
+    # Two scenes the model plans for (advance in the clear, lift of the box under
     # the magnet); whether the monitor then detects anything is up to the physics.
     clear, lifted = _dart_eval(dart, tmp_path, [{"name": "clear", "goal": "advance", "scene": CLEAR},
                                                 {"name": "box", "goal": "lift", "scene": CENTRED_BOX}],
@@ -143,19 +154,10 @@ def test_dart_lift_goal_finds_no_plan_without_an_object(dart):
     assert advance.found and expand(advance.actions) == ["move-forward"] * 3
 
 
-# The thesis' data size (1 000 settings, 20 effect classes, depth 5) at a 90 x 90 scan:
-# the 300-setting model above still drives into a box it sees ahead.
-# The thesis' own method (figure 7.2 b is its result); method=affexp's advance plans are
-# judged on the scene benchmark's box-ahead scenes instead (docs/science.md).
-DART_THESIS = ["method=thesis", "simulator=dart", *SMALL_SCAN, "collect.settings=1000", "collect.workers=2",
-               "collect.record_interactions=0", "planner.max_depth=5"]
-
-
 @pytest.fixture(scope="session")
-def dart_thesis(tmp_path_factory):
-    pytest.importorskip("affexp_dart")
+def dart_thesis(dart_dataset, tmp_path_factory):
     cfg = compose_cfg(DART_THESIS)
-    return cfg, learned_model(cfg, tmp_path_factory.mktemp("dart-thesis-model"))
+    return cfg, fitted(cfg, dart_dataset, tmp_path_factory.mktemp("dart-thesis-model"))
 
 
 @pytest.mark.dart

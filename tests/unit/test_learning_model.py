@@ -202,15 +202,34 @@ def test_learn_stage_logs_to_mlflow(data, tmp_path):
         assert load_model_ref(ref, cfg).hash == model.hash, ref
 
 
-def test_figures_have_a_panel_per_action_and_grid_kind(model, data):
+def test_figures_show_each_action_s_relevant_fraction_per_cell_and_each_class_s_prototypes(model, data):
     from affexp.learning import figures
 
     layout, d = data
+    kinds = ["scan.min", "scan.max", "scan.mean", "scan.phi_hist", "scan.theta_hist"]
     fig = figures.relevant_cells(model, "entity")
-    assert len(fig.axes) == len(model.actions) * 5  # scan.min/max/mean, phi/theta histograms
+    image = np.ma.filled(fig.axes[0].images[0].get_array(), np.nan)
+    h, w = layout.grid("scan.min", np.zeros(layout.n_features)).shape[:2]
+    assert image.shape == (len(model.actions) * (h + 1) - 1, len(kinds) * (w + 1) - 1)
+    assert [t.get_text() for t in fig.axes[0].get_xticklabels()] == kinds
+    for r, a in enumerate(model.actions):  # tile (action, kind): the relevant share of the cell's features
+        mask = np.zeros(layout.n_features)
+        mask[model[a].relevant_entity] = 1.0
+        for c, kind in enumerate(kinds):
+            grid = layout.grid(kind, mask)
+            want = grid.reshape(h, w, -1).mean(axis=2)
+            np.testing.assert_allclose(image[r * (h + 1):r * (h + 1) + h, c * (w + 1):c * (w + 1) + w], want)
+    assert np.isnan(image[h]).all() and np.isnan(image[:, w]).all()  # a gap between tiles
     assert figures.largest_classes(model, "lift", 2) == np.argsort(-model["lift"].class_sizes, kind="stable")[:2].tolist()
     fig = figures.effect_classes(model, "lift", classes=[0, 1], positions=d["cells"] * 0.1, boxes=d["box"])
-    assert len(fig.axes) == 2 * 3
+    positions, prototypes = fig.axes[:2], fig.axes[-1]
+    assert len(fig.axes) == 3 and [ax.get_ylabel() for ax in positions] == [
+        f"class {k} ({int((model['lift'].labels == k).sum())})" for k in (0, 1)]
+    tiles = np.ma.filled(prototypes.images[0].get_array(), np.nan)
+    m = model["lift"]
+    dense = np.zeros(layout.n_features)
+    dense[m.relevant_effect] = m.prototypes_medoid[1]
+    np.testing.assert_allclose(tiles[h + 1:, w + 1:], layout.grid("scan.mean", dense))  # class 1, medoid
 
 
 def test_effect_bounds_contain_every_prediction(model, data):
