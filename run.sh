@@ -19,14 +19,16 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
     "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
     # Editable installs (package-dir "." in the pyproject files makes them plain .pth entries,
     # so Hydra's scan of the hydra_plugins namespace finds affexp's search-path plugin).
-    "$VENV/bin/python" -m pip install -q -e ".[test,joblib,ray,tune]"
-    "$VENV/bin/python" -m pip install -q -e plugins/affexp-dart
+    # --no-compile: byte-compiling every module of Ray, MLflow and the rest was half of the
+    # install (108 -> 54 s on the 2-core CI machine); Python compiles what a job imports, once.
+    "$VENV/bin/python" -m pip install -q --no-compile -e ".[test,joblib,ray,tune]"
+    "$VENV/bin/python" -m pip install -q --no-compile -e plugins/affexp-dart
     echo "$want" > "$STAMP"
 fi
 if [ "${1:-}" = "test" ]; then
     shift
     # One worker per core; a test file stays on one worker, so its module fixtures (a
     # learned model, a Ray cluster) are built once. "./run.sh test -n 0" runs in one process.
-    exec "$VENV/bin/python" -m pytest -n "${AFFEXP_TEST_WORKERS:-auto}" --dist loadfile "$@"
+    exec "$VENV/bin/python" -m pytest -n "${AFFEXP_TEST_WORKERS:-auto}" --dist loadfile --no-loadscope-reorder "$@"
 fi
 exec "$VENV/bin/affexp" "$@"

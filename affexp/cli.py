@@ -29,6 +29,12 @@ from affexp.errors import AffexpError, Interrupted
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
+    # A job imports ~4 000 modules whose millions of objects live to its end, and Python's
+    # default thresholds (700, 10, 10) walk them in nine full collections a small job:
+    # 1.9 s of a 17 s `debug=kinematic` job. mypy's thresholds leave 0.4 s for 14 MB more
+    # peak memory (tests/benchmarks/bench_job_overhead.py); big arrays are freed by
+    # reference counting either way.
+    gc.set_threshold(200_000, 30, 30)
     if args and args[0] == "plugins":
         from affexp.plugins_table import print_plugins
 
