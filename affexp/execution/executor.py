@@ -15,7 +15,7 @@ Physics instability stops the execution at once (it is never a normal outcome).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -82,7 +82,13 @@ class Executor:
     monitor_mode: str = "next"
     max_replans: int = 0
     recorder: ExecutionRecorder | None = None
-    monitor_slack: float = 0.0
+    #: ``Monitor``'s ``end_slack``: one for every goal, or per goal name (goals not named: 0).
+    monitor_slack: float | Mapping[str, float] = 0.0
+
+    def _slack(self, goal: Any) -> float:
+        if isinstance(self.monitor_slack, Mapping):
+            return float(self.monitor_slack.get(getattr(goal, "name", ""), 0.0))
+        return float(self.monitor_slack)
 
     def perceive(self) -> np.ndarray:
         return np.asarray(self.extractor.transform([self.simulator.observe()])[0])
@@ -125,7 +131,7 @@ class Executor:
         after which it stopped on a detection (None: it ran to its end or was stopped by
         physics; it stops on detections only with ``stop_on_detection``)."""
         monitor = Monitor(self.model, plan, entity, self.monitor_mode, plan_index=index, goal=goal, origin=origin,
-                          end_slack=self.monitor_slack)
+                          end_slack=self._slack(goal))
         for k in range(first, len(plan.steps)):
             step = plan.steps[k]
             t = time.perf_counter()

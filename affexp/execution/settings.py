@@ -18,7 +18,8 @@ class ExecuteSettings:
 
     scenarios: str = "sample_plans"
     monitor: str = "next"
-    monitor_slack: float = 0.0
+    #: One slack for every goal, or a slack per goal name (goals not named: 0).
+    monitor_slack: float | Mapping[str, float] = 0.0
     replan: bool = False
     max_replans: int = 2
     record: bool = True
@@ -36,9 +37,12 @@ class ExecuteSettings:
             raise ConfigError(f"execute.scenarios must be a file name, a path or a generator name, got {s.scenarios!r}")
         if s.monitor not in MODES:
             raise ConfigError(f"execute.monitor must be one of {', '.join(MODES)}, got {s.monitor!r}")
-        slack = s.monitor_slack
-        if isinstance(slack, bool) or not isinstance(slack, (int, float)) or not 0 <= slack < 1:
-            raise ConfigError(f"execute.monitor_slack must be a number in [0, 1) (goal scales), got {slack!r}")
+        slacks = s.monitor_slack.items() if isinstance(s.monitor_slack, Mapping) else [(None, s.monitor_slack)]
+        for goal, slack in slacks:
+            if isinstance(slack, bool) or not isinstance(slack, (int, float)) or not 0 <= slack < 1:
+                where = "execute.monitor_slack" + (f".{goal}" if goal is not None else "")
+                raise ConfigError(f"{where} must be a number in [0, 1) (goal scales) or a mapping from goal names "
+                                  f"to such numbers, got {slack!r}")
         for key in ("replan", "record"):
             if not isinstance(getattr(s, key), bool):
                 raise ConfigError(f"execute.{key} must be true or false, got {getattr(s, key)!r}")
@@ -47,3 +51,11 @@ class ExecuteSettings:
         if not isinstance(s.generators, Mapping):
             raise ConfigError("execute.generators must map generator names to their parameters")
         return s
+
+    def check_slack_goals(self, goals: list[str]) -> None:
+        """A slack given per goal names goals that exist (a typo would silently mean 0)."""
+        if isinstance(self.monitor_slack, Mapping):
+            unknown = sorted(set(self.monitor_slack) - set(goals))
+            if unknown:
+                raise ConfigError(f"execute.monitor_slack names unknown goal(s) {unknown}; "
+                                  f"available goals: {', '.join(sorted(goals))}")

@@ -25,7 +25,7 @@ from affexp import registry
 from affexp.benchmark.summary import benchmark_metrics, is_benchmark
 from affexp.errors import ConfigError
 from affexp.execution.executor import ExecutionResult, Executor
-from affexp.execution.goal_files import GoalConfigs
+from affexp.execution.goal_files import GoalConfigs, available_goals
 from affexp.execution.outcomes import Outcome, SuccessCriteria, judge
 from affexp.execution.recording import ExecutionRecorder
 from affexp.execution.replanning import make_replanner
@@ -95,6 +95,7 @@ def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker |
     settings = ExecuteSettings.from_config(_node(cfg, "execute"))
     scenarios = load_scenarios(settings.scenarios, settings.generators, _context(cfg))
     goals = _Goals(cfg, scenarios)
+    settings.check_slack_goals(sorted(set(available_goals()) | set(goals.names)))
     sim_cfg = _node(cfg, "simulator")
     robot = RobotSpec.from_config(_plain(sim_cfg.get("robot")) or None)
     stage = "execute" if execute else "plan"
@@ -134,7 +135,7 @@ class _Run:
         self.base_seed = int(cfg.get("seed", 0))
         self.extractor = registry.build("features", _node(cfg, "features"))
         self.executor = Executor(sim, self.extractor, model, settings.monitor, settings.max_replans, rec,
-                                 monitor_slack=float(settings.monitor_slack))
+                                 monitor_slack=settings.monitor_slack)
 
     def _reset(self, i: int, scenario: Scenario, seed: int, label: str) -> GroundTruth:
         self.sim.set_recorder(self.rec.start_scenario(i, label) if self.rec.enabled else None)

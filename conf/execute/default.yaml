@@ -16,7 +16,9 @@ scenarios: sample_plans
 monitor: next
 # With monitor=goal: how far (in the goal's scales, affexp/planning/goals.py) what is
 # perceived after the last step may miss the goal before the monitor calls the plan failed.
-# 0 is the strict test; method=affexp sets its own value and says why.
+# 0 is the strict test; method=affexp sets its own value and says why. A number applies to
+# every goal; a mapping gives one per goal name, e.g. execute.monitor_slack='{approach: 0.1}'
+# (goals it does not name get 0; a name that is no goal is an error).
 monitor_slack: 0.0
 
 # Plan again from what is perceived when the monitor detects a failure. Off by default to

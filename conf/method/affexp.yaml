@@ -53,8 +53,12 @@ execute:
   # closest range (scale 0.4 m, so 4 cm of slack), and an object at the ground truth's 35 cm
   # limit reads -11 to -14 cm in DART. Development set (2027, seed 0): the approach plans
   # that reached the object and were still called failed ended at -12.7 to -13.1 cm, the
-  # failed ones at -0.4 to -0.9 cm; advance's 8 cm tolerance gets 8 mm of slack.
-  monitor_slack: 0.1
+  # failed ones at -0.4 to -0.9 cm; advance's 8 cm tolerance gets 8 mm of slack. Stack gets
+  # none: a drop that left the box on the floor or on a sphere can read within 0.1 scales
+  # of the stack goal, and with the slack its monitor missed one of six failed stacks on the
+  # development set (recall 100 -> 83 %, precision 100 % either way; held-out 4242, 3 seeds:
+  # 90 / 100 % without, 89 / 89 % with).
+  monitor_slack: {advance: 0.1, approach: 0.1, lift: 0.1, stack: 0.0}
 # The plan check (affexp/planning/plan_check.py): a plan counts only if at least 3 of its 5
 # replays with the most similar training instances reach the goal too. Chosen on the
 # development set (seed 2027, docs/science.md): 0.6 cut the plans on approach and stack

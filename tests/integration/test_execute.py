@@ -149,6 +149,9 @@ def test_goal_monitor_slack_forgives_a_near_miss_after_the_last_step_only(script
     assert run(1.425, 0.3).monitor == ["ok", "ok", "ok"]
     # stopped at 0.975 m the miss is 1.8 scales: a failure whatever the slack below 1
     assert run(1.30, 0.9).monitor == ["ok", "ok", "failed"]
+    # a slack per goal applies to its own goal only (goals it does not name get none)
+    assert run(1.425, {goal.name: 0.3}).monitor == ["ok", "ok", "ok"]
+    assert run(1.425, {"stack": 0.3}).monitor == ["ok", "ok", "failed"]
 
 
 def test_goal_monitor_ignores_what_the_goal_does_not_measure(scripted):

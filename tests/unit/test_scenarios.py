@@ -111,9 +111,14 @@ def test_execute_settings_checked():
     for bad, match in [({"monitor": "some"}, "execute.monitor"), ({"max_replans": -1}, "max_replans"),
                        ({"replan": "yes"}, "execute.replan"), ({"colour": 1}, "unknown execute key"),
                        ({"monitor_slack": 1.0}, "monitor_slack"), ({"monitor_slack": -0.1}, "monitor_slack"),
-                       ({"monitor_slack": "some"}, "monitor_slack")]:
+                       ({"monitor_slack": "some"}, "monitor_slack"),
+                       ({"monitor_slack": {"stack": 1.5}}, "execute.monitor_slack.stack must be")]:
         with pytest.raises(ConfigError, match=match):
             ExecuteSettings.from_config(bad)
+    per_goal = ExecuteSettings.from_config({"monitor_slack": {"approach": 0.1, "stack": 0}})
+    per_goal.check_slack_goals(["advance", "approach", "lift", "stack"])
+    with pytest.raises(ConfigError, match=r"unknown goal\(s\) \['stak'\]; available goals: advance, approach"):
+        ExecuteSettings.from_config({"monitor_slack": {"stak": 0.1}}).check_slack_goals(["advance", "approach"])
 
 
 def test_results_file_checks(tmp_path):
