@@ -19,10 +19,10 @@ if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$want" ]; then
     "$VENV/bin/python" -m pip install -q --upgrade pip >/dev/null
     # Editable installs (package-dir "." in the pyproject files makes them plain .pth entries,
     # so Hydra's scan of the hydra_plugins namespace finds affexp's search-path plugin).
-    # --no-compile: byte-compiling every module of Ray, MLflow and the rest was half of the
-    # install (108 -> 54 s on the 2-core CI machine); Python compiles what a job imports, once.
-    "$VENV/bin/python" -m pip install -q --no-compile -e ".[test,joblib,ray,tune]"
-    "$VENV/bin/python" -m pip install -q --no-compile -e plugins/affexp-dart
+    # (Not --no-compile, though it halves the install: where PYTHONDONTWRITEBYTECODE is set,
+    # as on the CI machine, every process would then compile its ~4 000 modules anew.)
+    "$VENV/bin/python" -m pip install -q -e ".[test,joblib,ray,tune]"
+    "$VENV/bin/python" -m pip install -q -e plugins/affexp-dart
     echo "$want" > "$STAMP"
 fi
 if [ "${1:-}" = "test" ]; then
