@@ -97,20 +97,24 @@ class Driver:
 
 
 def _client_job(root: Path, args: list[str], env: dict[str, str]) -> Driver:
-    """A job joining through Ray Client, running once it wrote a first block; started once
-    more if the head's Ray Client server failed to
-    start the job's own server process ("Starting Ray client server failed"), which Ray 2.61
-    does now and then on a loaded machine (logs in the cluster's ray-logs/)."""
-    for attempt in range(2):
+    """A job joining through Ray Client, running once it wrote a first block; started again
+    (up to four times in all) if the head's Ray Client server failed to start the job's own
+    server process ("Starting Ray client server failed": its shim process exits at once, with
+    empty logs), which Ray 2.61 does now and then on a loaded machine - twice in a row in one
+    CI run of 2026-12-21, with the DART tests on the other core (logs in the cluster's
+    ray-logs/)."""
+    attempts = 4
+    for attempt in range(attempts):
         job = Driver(root, args, env)
         deadline = time.monotonic() + 120
         while job.proc.poll() is None and not _blocks(root) and time.monotonic() < deadline:
             time.sleep(0.05)
-        if job.proc.poll() is None or attempt:
+        if job.proc.poll() is None or attempt == attempts - 1:
             return job
         out, err = job.proc.communicate()
         if "Starting Ray client server failed" not in err:
             pytest.fail(f"the job ended before collecting:\n{out[-1500:]}\n{err[-1500:]}")
+        time.sleep(2)  # the head frees the failed server's port first
     raise AssertionError("unreachable")
 
 
