@@ -101,7 +101,7 @@ def _client_job(root: Path, args: list[str], env: dict[str, str]) -> Driver:
     (up to four times in all) if the head's Ray Client server failed to start the job's own
     server process ("Starting Ray client server failed": its shim process exits at once, with
     empty logs), which Ray 2.61 does now and then on a loaded machine - twice in a row in one
-    CI run of 2026-12-21, with the DART tests on the other core (logs in the cluster's
+    CI run of 2026-12-21, with CLI tests on the other core (logs in the cluster's
     ray-logs/)."""
     attempts = 4
     for attempt in range(attempts):
