@@ -58,4 +58,4 @@ class ExecuteSettings:
             unknown = sorted(set(self.monitor_slack) - set(goals))
             if unknown:
                 raise ConfigError(f"execute.monitor_slack names unknown goal(s) {unknown}; "
-                                  f"available goals: {', '.join(sorted(goals))}")
+                                  f"available goals: {', '.join(sorted(set(goals)))}")

@@ -95,7 +95,7 @@ def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker |
     settings = ExecuteSettings.from_config(_node(cfg, "execute"))
     scenarios = load_scenarios(settings.scenarios, settings.generators, _context(cfg))
     goals = _Goals(cfg, scenarios)
-    settings.check_slack_goals(sorted(set(available_goals()) | set(goals.names)))
+    settings.check_slack_goals([*available_goals(), *goals.names])
     sim_cfg = _node(cfg, "simulator")
     robot = RobotSpec.from_config(_plain(sim_cfg.get("robot")) or None)
     stage = "execute" if execute else "plan"

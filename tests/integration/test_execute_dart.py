@@ -154,6 +154,9 @@ def test_dart_lift_goal_finds_no_plan_without_an_object(dart):
     assert advance.found and expand(advance.actions) == ["move-forward"] * 3
 
 
+# The thesis' own method plans around a box dead ahead (figure 7.2 b is its result);
+# method=affexp's advance plans are judged on the scene benchmark's box-ahead scenes
+# instead (docs/science.md).
 @pytest.fixture(scope="session")
 def dart_thesis(dart_dataset, tmp_path_factory):
     cfg = compose_cfg(DART_THESIS)
