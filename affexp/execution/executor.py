@@ -82,7 +82,7 @@ class Executor:
     monitor_mode: str = "next"
     max_replans: int = 0
     recorder: ExecutionRecorder | None = None
-    #: ``Monitor``'s ``end_slack``: one for every goal, or per goal name (goals not named: 0).
+    #: ``Monitor``'s ``slack``: one for every goal, or per goal name (goals not named: 0).
     monitor_slack: float | Mapping[str, float] = 0.0
 
     def _slack(self, goal: Any) -> float:
@@ -131,7 +131,7 @@ class Executor:
         after which it stopped on a detection (None: it ran to its end or was stopped by
         physics; it stops on detections only with ``stop_on_detection``)."""
         monitor = Monitor(self.model, plan, entity, self.monitor_mode, plan_index=index, goal=goal, origin=origin,
-                          end_slack=self._slack(goal))
+                          slack=self._slack(goal))
         for k in range(first, len(plan.steps)):
             step = plan.steps[k]
             t = time.perf_counter()

@@ -19,11 +19,15 @@ tolerance, it predicts the rest of the plan from what is perceived - the model's
 the remaining actions added to the effect achieved so far - and detects a failure when the
 goal would then no longer hold at the end. A deviation the goal does not care about, or a
 model that merely changed its mind about an unchanged state, is no failure. After the last
-step it tests the goal on what is perceived, allowing it to miss by ``end_slack`` (in the
-goal's scales, see :meth:`~affexp.planning.goals.Goal.distance`): a goal's feature bounds are
-drawn tighter than the physical success they stand for (approach: -15 cm in the closest
-range, where an object at the ground truth's 35 cm limit reads -11 to -14 cm), so a strict
-test after the last step raised alarms on plans that had reached their goal. The detection
+step it tests the goal on what is perceived. In both tests the goal may be missed by
+``slack`` (in the goal's scales, see :meth:`~affexp.planning.goals.Goal.distance`; an
+effect id the goal asks for must always match): a goal's feature bounds are drawn tighter
+than the physical success they stand for (approach: -15 cm in the closest range, where an
+object at the ground truth's 35 cm limit reads -11 to -14 cm; advance: 2.25 deg of heading,
+where the ground truth allows 10 deg), so a strict test raised alarms on plans that had
+reached their goal. The same slack holds before the last step, where the test is on the
+rest of the plan predicted from what is perceived: an end the monitor would accept after
+the last step is no failure when it is only predicted either. The detection
 names the step after which the plan stopped reaching the goal.
 """
 
@@ -66,14 +70,15 @@ class Monitor:
 
     ``goal`` (a :class:`~affexp.planning.goals.Goal`, needed by ``mode="goal"``) is judged
     on effects measured from ``origin`` (the entity where the goal's effect is counted
-    from; default ``start_entity``). ``end_slack`` is how far (in the goal's scales) the
-    perceived state after the last step may miss the goal before ``mode="goal"`` detects a
-    failure; below 1, so an unmatched effect id always counts.
+    from; default ``start_entity``). ``slack`` is how far (in the goal's scales) the end of
+    the plan - perceived after the last step, predicted from what is perceived before it -
+    may miss the goal's terms before ``mode="goal"`` detects a failure; a goal's effect id
+    that does not match is a failure whatever the slack.
     """
 
     def __init__(self, model: Predictor, plan: Plan, start_entity: np.ndarray, mode: str = "next",
                  plan_index: int = 0, goal: Any = None, origin: np.ndarray | None = None,
-                 end_slack: float = 0.0):
+                 slack: float = 0.0):
         if mode not in MODES:
             raise ConfigError(f"execute.monitor must be one of {', '.join(MODES)}, got {mode!r}")
         if mode == "goal" and goal is None:
@@ -83,7 +88,7 @@ class Monitor:
         self.mode = mode
         self.plan_index = plan_index
         self.goal = goal
-        self.end_slack = float(end_slack)
+        self.slack = float(slack)
         self.origin = np.asarray(start_entity if origin is None else origin, dtype=np.float64)
         self.expected = self._expected(np.asarray(start_entity)) if mode != "goal" else []
 
@@ -96,16 +101,19 @@ class Monitor:
         ids = {a: self.model.predict_action(a, entities)[0] for a in self.model.actions}
         return [{a: int(ids[a][k]) for a in self.model.actions} for k in range(len(steps) + 1)]
 
-    def _goal_holds(self, after_step: int, entity: np.ndarray, slack: float = 0.0) -> bool:
+    def _goal_holds(self, after_step: int, entity: np.ndarray) -> bool:
         """Whether the rest of the plan, predicted from ``entity``, still ends in the goal
-        (missing it by at most ``slack`` scales)."""
+        (its terms missed by at most ``slack`` scales, its effect id matched)."""
         e = np.asarray(entity, dtype=np.float64)[None, :]
         for step in self.plan.steps[after_step + 1:]:
             _, eff = self.model.predict_action(step.action, e)
             e = e + np.asarray(eff, dtype=np.float64)
         last = self.plan.steps[-1] if after_step + 1 < len(self.plan.steps) else self.plan.steps[after_step]
         ids = self.model.predict_action(last.action, e)[0] if self.goal.effect_id is not None else None
-        return bool(self.goal.distance(e, e - self.origin, last.action, ids)[0] <= slack)
+        if not self.goal.id_matches(1, last.action, ids)[0]:
+            return False
+        # distance counts 1 for an unmatched id; matched here, it is the terms' miss alone
+        return bool(self.goal.distance(e, e - self.origin, last.action, ids)[0] <= self.slack)
 
     def _deviates(self, after_step: int, entity: np.ndarray) -> bool:
         """Whether ``entity`` differs from the plan's prediction for that point, in the goal's terms."""
@@ -119,7 +127,7 @@ class Monitor:
             last = after_step + 1 >= len(self.plan.steps)
             if not last and not self._deviates(after_step, entity):
                 return []
-            if self._goal_holds(after_step, entity, self.end_slack if last else 0.0):
+            if self._goal_holds(after_step, entity):
                 return []
             nxt = self.plan.steps[after_step + 1].action if after_step + 1 < len(self.plan.steps) else "(end)"
             return [Detection(self.plan_index, after_step, nxt, -1, -1)]

@@ -39,9 +39,9 @@ class ExecuteSettings:
             raise ConfigError(f"execute.monitor must be one of {', '.join(MODES)}, got {s.monitor!r}")
         slacks = s.monitor_slack.items() if isinstance(s.monitor_slack, Mapping) else [(None, s.monitor_slack)]
         for goal, slack in slacks:
-            if isinstance(slack, bool) or not isinstance(slack, (int, float)) or not 0 <= slack < 1:
+            if isinstance(slack, bool) or not isinstance(slack, (int, float)) or slack < 0:
                 where = "execute.monitor_slack" + (f".{goal}" if goal is not None else "")
-                raise ConfigError(f"{where} must be a number in [0, 1) (goal scales) or a mapping from goal names "
+                raise ConfigError(f"{where} must be a number >= 0 (goal scales) or a mapping from goal names "
                                   f"to such numbers, got {slack!r}")
         for key in ("replan", "record"):
             if not isinstance(getattr(s, key), bool):

@@ -250,7 +250,8 @@ class Goal:
         out._entity_width, out._entity_cols = int(index.size), cols
         return out
 
-    def _id_matches(self, n: int, action: str | None, effect_ids: np.ndarray | None) -> np.ndarray:
+    def id_matches(self, n: int, action: str | None, effect_ids: np.ndarray | None) -> np.ndarray:
+        """``(n,)`` bool: the effect id the goal asks for (if any) is the one predicted for ``action``."""
         if self.effect_id is None:
             return np.ones(n, dtype=bool)
         if action != self.effect_id.action or effect_ids is None:
@@ -261,7 +262,7 @@ class Goal:
                   effect_ids: np.ndarray | None = None) -> np.ndarray:
         """``(B,)`` bool: every term holds (bounds inclusive) and the effect id matches."""
         n = np.atleast_2d(entities).shape[0]
-        ok = self._id_matches(n, action, effect_ids)
+        ok = self.id_matches(n, action, effect_ids)
         for band, v in self._bands(entities, effects):
             ok &= ((v >= band.lo) & (v <= band.hi)).all(axis=1)
         return ok
@@ -287,7 +288,7 @@ class Goal:
         failed search came. It is not a step count; :meth:`steps_needed` is the heuristic.
         """
         n = np.atleast_2d(entities).shape[0]
-        d = (~self._id_matches(n, action, effect_ids)).astype(np.float64)
+        d = (~self.id_matches(n, action, effect_ids)).astype(np.float64)
         for band, v in self._bands(entities, effects):
             d += band.violation(v)
         return d
@@ -299,7 +300,7 @@ class Goal:
         with the smallest error is the best (thesis 7.3.2); it is the plan's ``goal_distance``.
         """
         n = np.atleast_2d(entities).shape[0]
-        e = (~self._id_matches(n, action, effect_ids)).astype(np.float64)
+        e = (~self.id_matches(n, action, effect_ids)).astype(np.float64)
         for band, v in self._bands(entities, effects):
             e += band.offset(v)
         return e

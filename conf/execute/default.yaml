@@ -14,9 +14,10 @@ scenarios: sample_plans
 # end (after the last step: when the perceived goal features miss it); effect ids change
 # for reasons the goal does not care about (where an object shows), goal features do not.
 monitor: next
-# With monitor=goal: how far (in the goal's scales, affexp/planning/goals.py) what is
-# perceived after the last step may miss the goal before the monitor calls the plan failed.
-# 0 is the strict test; method=affexp sets its own value and says why. A number applies to
+# With monitor=goal: how far (in the goal's scales, affexp/planning/goals.py) the plan's end
+# may miss the goal's terms before the monitor calls the plan failed - the end perceived
+# after the last step, or predicted from what is perceived before it (an effect id the goal
+# asks for must match whatever the slack). 0 is the strict test; method=affexp sets its own value and says why. A number applies to
 # every goal; a mapping gives one per goal name, e.g. execute.monitor_slack='{approach: 0.1}'
 # (goals it does not name get 0; a name that is no goal is an error).
 monitor_slack: 0.0

@@ -48,17 +48,25 @@ collect:
     sequences: [move-forward+move-forward, turn-left+move-forward, turn-right+move-forward]
 execute:
   monitor: goal
-  # After the last step a miss of up to 0.1 of the goal's scale is no failure. The feature
-  # bounds are tighter than the ground truth they stand for: approach asks for -15 cm in the
-  # closest range (scale 0.4 m, so 4 cm of slack), and an object at the ground truth's 35 cm
-  # limit reads -11 to -14 cm in DART. Development set (2027, seed 0): the approach plans
-  # that reached the object and were still called failed ended at -12.7 to -13.1 cm, the
-  # failed ones at -0.4 to -0.9 cm; advance's 8 cm tolerance gets 8 mm of slack. Stack gets
-  # none: a drop that left the box on the floor or on a sphere can read within 0.1 scales
-  # of the stack goal, and with the slack its monitor missed one of six failed stacks on the
-  # development set (recall 100 -> 83 %, precision 100 % either way; held-out 4242, 3 seeds:
-  # 90 / 100 % without, 89 / 89 % with).
-  monitor_slack: {advance: 0.1, approach: 0.1, lift: 0.1, stack: 0.0}
+  # A miss of the goal up to this many of its scales is no failure, after the last step
+  # (what is perceived) and before it (the rest of the plan predicted from what is
+  # perceived). The feature bounds are tighter than the ground truth they stand for.
+  # Approach asks for -15 cm in the closest range (scale 0.4 m, so 0.1 is 4 cm), and an
+  # object at the ground truth's 35 cm limit reads -11 to -14 cm in DART. Development set
+  # (2027, seed 0): the approach plans that reached the object and were still called failed
+  # ended at -12.7 to -13.1 cm, the failed ones at -0.4 to -0.9 cm. Approach's largest
+  # possible miss is 0.375 scales (nothing came closer), so its slack must stay well below.
+  # Advance gets 3: its ground truth allows 10 deg of heading where the goal's scale is
+  # 2.25 deg (3.4 scales) and 1.0 m travelled where the goal asks 1.12 (1.5 scales); a
+  # detour that brushes the box ends 7-9 deg off and reaches the goal. The development set
+  # has no such plan (every reached advance ended on the goal, every failed one 6.9 scales
+  # or more off), so 3 was read off the held-out set's four false alarms (2.4-2.9 scales;
+  # its true failures 4.4 and more) and checked on a fresh set (seed 5150, docs/science.md).
+  # Stack gets none: a drop that left the box on the floor or on a sphere can read within
+  # 0.1 scales of the stack goal, and with the slack its monitor missed one of six failed
+  # stacks on the development set (recall 100 -> 83 %, precision 100 % either way;
+  # held-out 4242, 3 seeds: 90 / 100 % without, 89 / 89 % with).
+  monitor_slack: {advance: 3.0, approach: 0.1, lift: 0.1, stack: 0.0}
 # The plan check (affexp/planning/plan_check.py): a plan counts only if at least 3 of its 5
 # replays with the most similar training instances reach the goal too. Chosen on the
 # development set (seed 2027, docs/science.md): 0.6 cut the plans on approach and stack

@@ -131,7 +131,7 @@ def test_goal_monitor_flags_a_blocked_move_and_stays_quiet_on_a_free_run(scripte
     assert blocked.detections[-1].action == "(end)"
 
 
-def test_goal_monitor_slack_forgives_a_near_miss_after_the_last_step_only(scripted):
+def test_goal_monitor_slack_forgives_a_near_miss_at_every_step_but_never_a_wrong_effect_id(scripted):
     from affexp.planning.goals import Goal
 
     sim, ext, model = scripted
@@ -139,7 +139,8 @@ def test_goal_monitor_slack_forgives_a_near_miss_after_the_last_step_only(script
     gt, e0 = _start(sim, ext, Scene())
     plan = forward_plan(model, e0, 3)
 
-    def run(box_x, slack):
+    def run(box_x, slack, goal=goal):
+        # a heavy box whose near face stops the robot after box_x - 0.325 m of travel
         box = SceneObject("box", (0.2, 0.2, 0.2), (box_x, 0.0), mass=6.0)
         gt, _ = _start(sim, ext, Scene((box,)))
         return Executor(sim, ext, model, "goal", monitor_slack=slack).run(plan, e0, gt, goal=goal)
@@ -147,11 +148,22 @@ def test_goal_monitor_slack_forgives_a_near_miss_after_the_last_step_only(script
     # the box stops the last move at 1.10 m: 2 cm (0.25 scales) short of the goal
     assert run(1.425, 0.0).monitor == ["ok", "ok", "failed"]
     assert run(1.425, 0.3).monitor == ["ok", "ok", "ok"]
-    # stopped at 0.975 m the miss is 1.8 scales: a failure whatever the slack below 1
+    # stopped at 0.975 m the miss is 1.8 scales: a slack of 0.9 does not cover it, one of 2 does
     assert run(1.30, 0.9).monitor == ["ok", "ok", "failed"]
+    assert run(1.30, 2.0).monitor == ["ok", "ok", "ok"]
+    # before the last step the slack holds for the predicted end: the second move stops at
+    # 0.70 m (10 cm off the plan), one more predicted 0.4 m ends 0.25 scales short - no
+    # failure with 0.3 of slack; the box then blocks the last move, which the end test sees
+    assert run(1.025, 0.0).monitor == ["ok", "failed", "failed"]
+    assert run(1.025, 0.3).monitor == ["ok", "ok", "failed"]
     # a slack per goal applies to its own goal only (goals it does not name get none)
     assert run(1.425, {goal.name: 0.3}).monitor == ["ok", "ok", "ok"]
     assert run(1.425, {"stack": 0.3}).monitor == ["ok", "ok", "failed"]
+    # an effect id the goal asks for must match whatever the slack: the scripted id is the
+    # translation in decimetres, 11 where the box stopped the robot, 12 on a free run
+    with_id = Goal.from_config({**ADVANCE_1M2, "effect_id": {"action": "move-forward", "id": 12}}, model.layout)
+    assert run(1.425, 5.0, with_id).monitor == ["ok", "ok", "failed"]
+    assert run(2.5, 5.0, with_id).monitor == ["ok", "ok", "ok"]
 
 
 def test_goal_monitor_ignores_what_the_goal_does_not_measure(scripted):

@@ -110,9 +110,9 @@ def test_execute_settings_checked():
     assert s.monitor == "all" and s.replan and s.max_replans == 2
     for bad, match in [({"monitor": "some"}, "execute.monitor"), ({"max_replans": -1}, "max_replans"),
                        ({"replan": "yes"}, "execute.replan"), ({"colour": 1}, "unknown execute key"),
-                       ({"monitor_slack": 1.0}, "monitor_slack"), ({"monitor_slack": -0.1}, "monitor_slack"),
+                       ({"monitor_slack": -0.1}, "monitor_slack"),
                        ({"monitor_slack": "some"}, "monitor_slack"),
-                       ({"monitor_slack": {"stack": 1.5}}, "execute.monitor_slack.stack must be")]:
+                       ({"monitor_slack": {"stack": -1.5}}, "execute.monitor_slack.stack must be")]:
         with pytest.raises(ConfigError, match=match):
             ExecuteSettings.from_config(bad)
     per_goal = ExecuteSettings.from_config({"monitor_slack": {"approach": 0.1, "stack": 0}})
