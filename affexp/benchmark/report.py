@@ -6,7 +6,8 @@ groups the jobs by their label (the method, or the overrides that differ from th
 and prints a Markdown table per goal: the success rate on positives pooled over seeds with
 its 95 % Wilson interval and the per-seed range, success with replanning, the share of
 negatives that got a plan, the median extra steps over the witness, mean nodes and
-planning time, and the monitor's precision and recall.
+planning time, and the monitor's precision and recall; then one table of the positives
+by whether the goal's object starts in the scanner's field (``affexp.benchmark.view``).
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import yaml
 from affexp.benchmark.summary import goal_metrics, wilson
 from affexp.errors import AffexpError, DataError
 from affexp.execution.results import read_results
+from affexp.simulators.spec import ScannerSpec
 
 RESULTS = "results.jsonl"
 
@@ -56,6 +58,15 @@ def job_label(job: Path) -> tuple[str, int]:
     return label, int(cfg.get("seed", 0))
 
 
+def job_scanner(job: Path) -> ScannerSpec:
+    """The scanner of a job's simulator (its config's ``simulator.scanner``, else the defaults)."""
+    cfg_file = job / ".hydra" / "config.yaml"
+    cfg = (yaml.safe_load(cfg_file.read_text()) if cfg_file.is_file() else None) or {}
+    given = (cfg.get("simulator") or {}).get("scanner") or {}
+    # a simulator's own scanner keys (the DART plugin's backend, ...) are not geometry
+    return ScannerSpec.from_config({k: v for k, v in given.items() if k in ScannerSpec.__dataclass_fields__} or None)
+
+
 def group_jobs(jobs: Sequence[Path]) -> dict[str, dict[int, list[dict[str, Any]]]]:
     """label -> seed -> results."""
     out: dict[str, dict[int, list[dict[str, Any]]]] = {}
@@ -74,16 +85,18 @@ def _num(x: float, fmt: str = "{:.1f}") -> str:
 
 
 def rows_for(groups: Mapping[str, Mapping[int, Sequence[Mapping[str, Any]]]], goal: str,
-             order: Sequence[str] | None = None) -> list[dict[str, Any]]:
+             order: Sequence[str] | None = None,
+             scanners: Mapping[str, ScannerSpec] | None = None) -> list[dict[str, Any]]:
     """One row per label for ``goal``: pooled metrics and per-seed success range."""
     rows = []
+    scanners = scanners or {}
     for label in order or sorted(groups, key=lambda s: (s != "thesis", s)):
         by_seed = groups[label]
         per_seed = {s: [r for r in rs if r["goal"] == goal] for s, rs in by_seed.items()}
         pooled = [r for rs in per_seed.values() for r in rs]
         if not pooled:
             continue
-        m = goal_metrics(pooled)
+        m = goal_metrics(pooled, scanners.get(label))
         seeds = {s: goal_metrics(rs)["success"] for s, rs in per_seed.items() if rs}
         k = round(m["success"] * m["positives"]) if m["positives"] else 0
         lo, hi = wilson(k, int(m["positives"]))
@@ -92,8 +105,9 @@ def rows_for(groups: Mapping[str, Mapping[int, Sequence[Mapping[str, Any]]]], go
 
 
 def markdown(groups: Mapping[str, Mapping[int, Sequence[Mapping[str, Any]]]],
-             order: Sequence[str] | None = None) -> str:
-    """The per-goal tables (see the module docstring)."""
+             order: Sequence[str] | None = None, scanners: Mapping[str, ScannerSpec] | None = None) -> str:
+    """The per-goal tables and the in-view table (see the module docstring); ``scanners``
+    gives each label's scanner (default: :class:`~affexp.simulators.spec.ScannerSpec`'s)."""
     goals = sorted({r["goal"] for by_seed in groups.values() for rs in by_seed.values() for r in rs})
     head = ("| method | seeds | success (95 % CI) | per seed | with replanning | plans on negatives "
             "| extra steps | nodes | plan s | monitor P / R |")
@@ -101,7 +115,7 @@ def markdown(groups: Mapping[str, Mapping[int, Sequence[Mapping[str, Any]]]],
     out = []
     for goal in goals:
         out += [f"**{goal}**", "", head, sep]
-        for row in rows_for(groups, goal, order):
+        for row in rows_for(groups, goal, order, scanners):
             m = row["metrics"]
             lo, hi = row["ci"]
             seeds = " ".join(_pct(v) for _, v in sorted(row["per_seed"].items()))
@@ -110,6 +124,16 @@ def markdown(groups: Mapping[str, Mapping[int, Sequence[Mapping[str, Any]]]],
                        f"| {_num(m['nodes'], '{:.0f}')} | {_num(m['plan_s'], '{:.2f}')} "
                        f"| {_pct(m['monitor_precision'])} / {_pct(m['monitor_recall'])} |")
         out.append("")
+    out += ["**positives whose goal object starts in the scanner's field**", "",
+            "| method | goal | in view | success in view | success out of view |", "|" + "---|" * 5]
+    for goal in goals:
+        for row in rows_for(groups, goal, order, scanners):
+            m = row["metrics"]
+            if not m["positives"]:
+                continue
+            out.append(f"| {row['label']} | {goal} | {m['positives_in_view']:.0f} of {m['positives']:.0f} "
+                       f"| {_pct(m['success_in_view'])} | {_pct(m['success_out_of_view'])} |")
+    out.append("")
     return "\n".join(out)
 
 
@@ -118,7 +142,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("paths", nargs="+", help="job directories or folders of jobs (e.g. a sweep's)")
     args = parser.parse_args(argv)
     try:
-        print(markdown(group_jobs(find_jobs(args.paths))))
+        jobs = find_jobs(args.paths)
+        scanners = {job_label(job)[0]: job_scanner(job) for job in jobs}
+        print(markdown(group_jobs(jobs), scanners=scanners))
     except AffexpError as exc:
         print(f"affexp: error: {exc}", file=sys.stderr)
         return 2

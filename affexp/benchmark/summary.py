@@ -9,7 +9,11 @@ Per goal, over the positives (scenes with a witness) and the negatives (no plan 
 * ``extra_steps`` - median of plan length minus witness length over positives with a plan;
 * ``noop_plans`` - executed plans with a step predicted to change nothing;
 * ``nodes``, ``plan_s`` - mean nodes expanded and planning seconds per scene;
-* monitor ``precision``/``recall`` against ground-truth failures of the first plan.
+* monitor ``precision``/``recall`` against ground-truth failures of the first plan;
+* ``positives_in_view``, ``success_in_view``, ``success_out_of_view`` - the positives whose
+  goal object starts (at least partly) inside the scanner's field, and the success on those
+  and on the rest (:mod:`affexp.benchmark.view`): no plan can be read off a scan that does
+  not show the object.
 
 Rates over several jobs (pipeline seeds) pool their scenes, so the interval is that of all
 trials; :func:`per_job` keeps them apart for the spread.
@@ -22,7 +26,9 @@ import statistics
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+from affexp.benchmark.view import goal_object_in_view
 from affexp.execution.report import atomic_length
+from affexp.simulators.spec import ScannerSpec
 
 Z95 = 1.959963984540054
 
@@ -51,8 +57,9 @@ def _succeeded(ex: Mapping[str, Any]) -> bool:
     return bool(ex.get("executed")) and ex.get("success") is True
 
 
-def goal_metrics(rows: Sequence[Mapping[str, Any]]) -> dict[str, float]:
-    """The metrics of one goal's results (see the module docstring)."""
+def goal_metrics(rows: Sequence[Mapping[str, Any]], scanner: ScannerSpec | None = None) -> dict[str, float]:
+    """The metrics of one goal's results (see the module docstring); ``scanner`` is the
+    job's (default: :class:`~affexp.simulators.spec.ScannerSpec`'s defaults)."""
     pos = [r for r in rows if r["meta"]["benchmark"]["kind"] == "positive"]
     neg = [r for r in rows if r["meta"]["benchmark"]["kind"] == "negative"]
     out: dict[str, float] = {"positives": float(len(pos)), "negatives": float(len(neg))}
@@ -70,6 +77,13 @@ def goal_metrics(rows: Sequence[Mapping[str, Any]]) -> dict[str, float]:
     out["nodes"] = statistics.fmean(r["nodes_expanded"] for r in rows) if rows else math.nan
     out["plan_s"] = statistics.fmean(r["timings"]["plan_s"] for r in rows) if rows else math.nan
     out.update(monitor_scores(executed))
+    seen = [(goal_object_in_view(r.get("scene"), scanner, int(r["meta"]["benchmark"].get("distractors") or 0)),
+             _succeeded(_first(r))) for r in pos]
+    inside = [ok for view, ok in seen if view is True]
+    outside = [ok for view, ok in seen if view is False]
+    out["positives_in_view"] = float(len(inside))
+    out["success_in_view"] = sum(inside) / len(inside) if inside else math.nan
+    out["success_out_of_view"] = sum(outside) / len(outside) if outside else math.nan
     return out
 
 
@@ -91,15 +105,15 @@ def monitor_scores(executed: Iterable[Mapping[str, Any]]) -> dict[str, float]:
             "first_failures": float(tp + fn)}
 
 
-def benchmark_metrics(results: Sequence[Mapping[str, Any]]) -> dict[str, float]:
+def benchmark_metrics(results: Sequence[Mapping[str, Any]], scanner: ScannerSpec | None = None) -> dict[str, float]:
     """``<goal>/<metric>`` for every goal, plus ``all/<metric>`` over every scene."""
     groups: dict[str, list[Mapping[str, Any]]] = {}
     for r in results:
         groups.setdefault(str(r["goal"]), []).append(r)
     out: dict[str, float] = {}
     for goal, rows in sorted(groups.items()):
-        out.update({f"{goal}/{k}": v for k, v in goal_metrics(rows).items()})
-    out.update({f"all/{k}": v for k, v in goal_metrics(list(results)).items()})
+        out.update({f"{goal}/{k}": v for k, v in goal_metrics(rows, scanner).items()})
+    out.update({f"all/{k}": v for k, v in goal_metrics(list(results), scanner).items()})
     return out
 
 

@@ -37,7 +37,7 @@ from affexp.execution.settings import ExecuteSettings
 from affexp.planning.goals import Goal
 from affexp.progress import Progress
 from affexp.recording import Recorder
-from affexp.simulators.spec import RobotSpec
+from affexp.simulators.spec import RobotSpec, ScannerSpec
 from affexp.tracking import Tracker
 from affexp.types import GroundTruth
 
@@ -119,7 +119,8 @@ def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker |
     path = write_results(output_dir / RESULTS_FILE, results)
     metrics = summary_metrics(results)
     if is_benchmark(results):
-        metrics.update({f"benchmark/{k}": v for k, v in benchmark_metrics(results).items()})
+        scanner = ScannerSpec.from_config(_plain(sim_cfg.get("scanner")) or None)
+        metrics.update({f"benchmark/{k}": v for k, v in benchmark_metrics(results, scanner).items()})
     _log(tracker, stage, results, metrics, path, output_dir, robot)
     return {"results": results, "results_file": str(path), **{f"{stage}/{k}": v for k, v in metrics.items()}}
 

@@ -165,10 +165,47 @@ def test_the_report_pools_seeds_per_method_and_scene_set(tmp_path: Path, capsys)
     _job(tmp_path, "t0", "thesis", 0, 4242, bad, ablation="sampler")
     _job(tmp_path, "t1", "thesis", 0, 2027, good, extra=("planner.max_depth=4",))
     assert main([str(tmp_path)]) == 0
-    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "method" not in line]
+    out = capsys.readouterr().out.split("**positives whose goal object starts in the scanner's field**")[0]
+    rows = [line for line in out.splitlines() if line.startswith("| ") and "method" not in line]
     by_label = {r.split(" | ")[0][2:]: r for r in rows}
     assert set(by_label) == {"affexp (set 4242)", "thesis+sampler (set 4242)",
                              "thesis planner.max_depth=4 (set 2027)"}
     assert "| 2 | 50 % (" in by_label["affexp (set 4242)"]          # one of two positives over two seeds
     assert "| 1 | 0 % (" in by_label["thesis+sampler (set 4242)"]
     assert main([str(tmp_path / "missing")]) == 2
+
+
+def _box(x: float, y: float, side: float = 0.16) -> dict:
+    return {"shape": "box", "size": [side, side, 0.12], "position": [x, y], "yaw": 0.0, "mass": 6.0}
+
+
+def test_the_goal_object_is_in_view_when_part_of_it_is_within_the_scanner_s_field() -> None:
+    from affexp.benchmark.view import goal_object_in_view
+    from affexp.simulators.spec import ScannerSpec
+
+    # the scanner sits at x = 0.20 m and sees +-90 deg: a box centred 5 cm behind its plane
+    # still shows its front half (half diagonal 11.3 cm), one 15 cm behind does not
+    assert goal_object_in_view({"objects": [_box(0.6, 0.3)]}) is True
+    assert goal_object_in_view({"objects": [_box(0.15, 0.4)]}) is True
+    assert goal_object_in_view({"objects": [_box(0.05, 0.4)]}) is False
+    assert goal_object_in_view({"objects": [_box(-0.5, 0.0)]}) is False
+    # a narrower field (+-30 deg) loses the box at 45 deg
+    narrow = ScannerSpec(azimuth_left_deg=30.0, azimuth_right_deg=-30.0)
+    assert goal_object_in_view({"objects": [_box(0.7, 0.5)]}, narrow) is False
+    # only distractors (advance on a clear floor), or no scene: nothing to tell
+    assert goal_object_in_view({"objects": [_box(0.6, 0.3)]}, distractors=1) is None
+    assert goal_object_in_view(None) is None
+
+
+def test_the_report_splits_positives_by_whether_the_goal_object_starts_in_view(tmp_path: Path, capsys) -> None:
+    from affexp.benchmark.report import main
+
+    def seen(line: dict, x: float) -> dict:
+        return {**line, "scene": {"objects": [_box(x, 0.3)], "crane_load": None}}
+
+    rows = [seen(_line("positive", True, True, ["lift"], 1), 0.6), seen(_line("positive", False, None, [], 1), 0.6),
+            seen(_line("positive", False, None, [], 2), -0.3), _line("negative", False, None, [], 0)]
+    _job(tmp_path, "a0", "affexp", 0, 4242, rows)
+    assert main([str(tmp_path)]) == 0
+    table = capsys.readouterr().out.split("**positives whose goal object starts in the scanner's field**")[1]
+    assert "| affexp (set 4242) | lift | 2 of 3 | 50 % | 0 % |" in table
