@@ -62,9 +62,7 @@ def job_scanner(job: Path) -> ScannerSpec:
     """The scanner of a job's simulator (its config's ``simulator.scanner``, else the defaults)."""
     cfg_file = job / ".hydra" / "config.yaml"
     cfg = (yaml.safe_load(cfg_file.read_text()) if cfg_file.is_file() else None) or {}
-    given = (cfg.get("simulator") or {}).get("scanner") or {}
-    # a simulator's own scanner keys (the DART plugin's backend, ...) are not geometry
-    return ScannerSpec.from_config({k: v for k, v in given.items() if k in ScannerSpec.__dataclass_fields__} or None)
+    return ScannerSpec.geometry_of((cfg.get("simulator") or {}).get("scanner"))
 
 
 def group_jobs(jobs: Sequence[Path]) -> dict[str, dict[int, list[dict[str, Any]]]]:

@@ -23,6 +23,7 @@ is ours):
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -73,6 +74,13 @@ class ScannerSpec:
     @classmethod
     def from_config(cls, values: dict[str, Any] | None) -> "ScannerSpec":
         return _from_mapping(cls, values, "scanner")
+
+    @classmethod
+    def geometry_of(cls, values: Mapping[str, Any] | None) -> "ScannerSpec":
+        """The geometry in a simulator's ``scanner`` config, ignoring the simulator's own keys
+        (the DART plugin's ``backend``, ...): for readers of a job's config, not simulators."""
+        known = {f.name for f in fields(cls)}
+        return cls.from_config({k: v for k, v in (values or {}).items() if k in known} or None)
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)

@@ -119,7 +119,7 @@ def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker |
     path = write_results(output_dir / RESULTS_FILE, results)
     metrics = summary_metrics(results)
     if is_benchmark(results):
-        scanner = ScannerSpec.from_config(_plain(sim_cfg.get("scanner")) or None)
+        scanner = ScannerSpec.geometry_of(_plain(sim_cfg.get("scanner")))
         metrics.update({f"benchmark/{k}": v for k, v in benchmark_metrics(results, scanner).items()})
     _log(tracker, stage, results, metrics, path, output_dir, robot)
     return {"results": results, "results_file": str(path), **{f"{stage}/{k}": v for k, v in metrics.items()}}

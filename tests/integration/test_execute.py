@@ -332,3 +332,16 @@ def test_load_model_ref_from_file_folder_and_mlflow_run(kinematic, tmp_path):
         load_model_ref("0" * 32, run_cfg)
     with pytest.raises(DataError, match="neither a model file"):
         load_model_ref(str(tmp_path / "nothing-here"), run_cfg)
+
+
+def test_evaluate_on_the_scene_benchmark_logs_its_metrics(kinematic, tmp_path):
+    cfg, model = kinematic
+    c = compose_cfg([*KINEMATIC, "execute.scenarios=benchmark", f"cache_dir={tmp_path / 'cache'}",
+                     "execute.generators.benchmark.goals=[lift]", "execute.generators.benchmark.positives=2",
+                     "execute.generators.benchmark.negatives=1"])
+    out = evaluate(c, model, tmp_path / "job", execute=True)
+    assert [r["meta"]["benchmark"]["kind"] for r in out["results"]] == ["positive", "positive", "negative"]
+    # a positive's box is one to three actions from the magnet, ahead of the scanner or beside it
+    in_view = out["execute/benchmark/lift/positives_in_view"]
+    assert in_view in (0.0, 1.0, 2.0) and out["execute/benchmark/lift/positives"] == 2.0
+    assert 0.0 <= out["execute/benchmark/lift/success"] <= 1.0

@@ -195,6 +195,9 @@ def test_the_goal_object_is_in_view_when_part_of_it_is_within_the_scanner_s_fiel
     # only distractors (advance on a clear floor), or no scene: nothing to tell
     assert goal_object_in_view({"objects": [_box(0.6, 0.3)]}, distractors=1) is None
     assert goal_object_in_view(None) is None
+    # a simulator's scanner config may carry keys of its own; only the geometry is read
+    spec = ScannerSpec.geometry_of({"backend": "dart", "ray_detector": "dart", "azimuth_left_deg": 30.0})
+    assert spec.azimuth_left_deg == 30.0 and spec.origin == ScannerSpec().origin
 
 
 def test_the_report_splits_positives_by_whether_the_goal_object_starts_in_view(tmp_path: Path, capsys) -> None:
@@ -205,7 +208,13 @@ def test_the_report_splits_positives_by_whether_the_goal_object_starts_in_view(t
 
     rows = [seen(_line("positive", True, True, ["lift"], 1), 0.6), seen(_line("positive", False, None, [], 1), 0.6),
             seen(_line("positive", False, None, [], 2), -0.3), _line("negative", False, None, [], 0)]
-    _job(tmp_path, "a0", "affexp", 0, 4242, rows)
+    job = _job(tmp_path, "a0", "affexp", 0, 4242, rows)
+    # the job's simulator has scanner keys of its own (the DART plugin's backend): not geometry
+    import yaml
+
+    cfg = yaml.safe_load((job / ".hydra" / "config.yaml").read_text())
+    cfg["simulator"] = {"name": "dart", "scanner": {"backend": "dart", "ray_detector": "dart", "rows": 180}}
+    (job / ".hydra" / "config.yaml").write_text(yaml.safe_dump(cfg))
     assert main([str(tmp_path)]) == 0
     table = capsys.readouterr().out.split("**positives whose goal object starts in the scanner's field**")[1]
     assert "| affexp (set 4242) | lift | 2 of 3 | 50 % | 0 % |" in table
