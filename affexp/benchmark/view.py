@@ -4,10 +4,11 @@ A positive scene's witness may start with the object beside or behind the scanne
 scanner sits 20 cm ahead of the body's centre and sees 180 deg): the robot cannot read a
 plan off a scan that does not show the object, whatever it has learned. The benchmark's
 families put the objects the goal needs first and the distractors after them (the scene's
-``meta.benchmark.distractors`` counts those), so the first object is the one tested; a scene
-whose objects are all distractors (advance on a clear floor) has none. This is geometry on the scene as generated (the object's bounding circle
-against the field's sector, from the scanner's origin), not a ray cast: an object counts
-as in view when any part of its footprint lies within the field.
+``meta.benchmark.distractors`` counts those), so the first object is the one tested; a
+scene whose objects are all distractors (advance on a clear floor) has none. This is
+geometry on the scene as generated (the object's bounding circle against the field's
+sector, from the scanner's origin), not a ray cast: an object counts as in view when any
+part of its footprint lies within the field.
 """
 
 from __future__ import annotations
