@@ -345,3 +345,8 @@ def test_evaluate_on_the_scene_benchmark_logs_its_metrics(kinematic, tmp_path):
     in_view = out["execute/benchmark/lift/positives_in_view"]
     assert in_view in (0.0, 1.0, 2.0) and out["execute/benchmark/lift/positives"] == 2.0
     assert 0.0 <= out["execute/benchmark/lift/success"] <= 1.0
+    # every name the README's metrics table gives for the benchmark is logged
+    from readme_metrics import missing_metrics, readme_metrics
+
+    names = readme_metrics("execute, on the scene benchmark")
+    assert len(names) == 19 and not missing_metrics(names, set(out))
