@@ -110,10 +110,11 @@ def markdown(groups: Mapping[str, Mapping[int, Sequence[Mapping[str, Any]]]],
     head = ("| method | seeds | success (95 % CI) | per seed | with replanning | plans on negatives "
             "| extra steps | nodes | plan s | monitor P / R |")
     sep = "|" + "---|" * 10
+    rows = {goal: rows_for(groups, goal, order, scanners) for goal in goals}
     out = []
     for goal in goals:
         out += [f"**{goal}**", "", head, sep]
-        for row in rows_for(groups, goal, order, scanners):
+        for row in rows[goal]:
             m = row["metrics"]
             lo, hi = row["ci"]
             seeds = " ".join(_pct(v) for _, v in sorted(row["per_seed"].items()))
@@ -125,7 +126,7 @@ def markdown(groups: Mapping[str, Mapping[int, Sequence[Mapping[str, Any]]]],
     out += ["**positives whose goal object starts in the scanner's field**", "",
             "| method | goal | in view | success in view | success out of view |", "|" + "---|" * 5]
     for goal in goals:
-        for row in rows_for(groups, goal, order, scanners):
+        for row in rows[goal]:
             m = row["metrics"]
             if not m["positives"]:
                 continue

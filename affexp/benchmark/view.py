@@ -18,14 +18,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from affexp.simulators.spec import ScannerSpec
-
-
-def footprint_radius(obj: Mapping[str, Any]) -> float:
-    """Radius of the circle around an object's footprint (box: half its diagonal)."""
-    size = list(obj.get("size") or [0.0])
-    if obj.get("shape") == "box" and len(size) >= 2:
-        return 0.5 * math.hypot(float(size[0]), float(size[1]))
-    return 0.5 * float(size[0])
+from affexp.types import SceneObject
 
 
 def goal_object_in_view(scene: Mapping[str, Any] | None, scanner: ScannerSpec | None = None,
@@ -37,11 +30,10 @@ def goal_object_in_view(scene: Mapping[str, Any] | None, scanner: ScannerSpec | 
     if len(objects) <= distractors:
         return None
     spec = scanner or ScannerSpec()
-    obj = objects[0]
-    dx = float(obj["position"][0]) - spec.origin[0]
-    dy = float(obj["position"][1]) - spec.origin[1]
+    obj = SceneObject.from_dict(objects[0])
+    dx, dy = obj.position[0] - spec.origin[0], obj.position[1] - spec.origin[1]
     dist = math.hypot(dx, dy)
-    r = footprint_radius(obj)
+    r = obj.footprint_radius
     if dist <= r:
         return True
     bearing = math.degrees(math.atan2(dy, dx))
