@@ -16,6 +16,15 @@ draws each setting as:
   under the magnet with ``loaded_under_magnet`` (so dropping meets boxes, spheres and the
   floor alike).
 
+``turn_clearance``: an object placed where a bare turn brings it under the magnet stands
+outside the circle the body's corners sweep in the turn (:func:`placement.body_radius`),
+its nearest point ``TURN_GAP`` beyond it, so the magnet meets it 1-4 cm in from its near
+side. Without it
+the object sits where the magnet is, 10 cm ahead of the front face: at the start most boxes
+there overlap the body's front corner, the setting is drawn again, and a turn brought a
+box under the magnet in 3-5 of 1 000 settings (seed 0's data). Off (the default), the
+draws are those of a sampler without the key.
+
 ``sequences`` (sequence behaviours such as ``turn-left+move-forward``,
 :mod:`affexp.simulators.behaviours`) are tried in every setting after the atomic actions,
 and the ``one_action`` placement then also puts objects where one of them would bring the
@@ -47,6 +56,10 @@ from affexp.types import Scene, SceneObject
 PLACEMENTS: tuple[str, ...] = ("area", "magnet", "one_action")
 #: Where "one action" starts from: the nominal pose the action would end in, undone.
 _ONE_ACTION = ("move-forward", "turn-left", "turn-right")
+#: ``turn_clearance``: how far (m) an object placed for a bare turn keeps from the circle the
+#: body's corners sweep. The magnet must stay 2 cm inside the box's top face
+#: (``attach_margin``): with 5 mm it is, for 78 % of the sizes and yaws drawn.
+TURN_GAP = 0.005
 
 
 def _shares(d: Any, keys: tuple[str, ...], what: str) -> np.ndarray:
@@ -56,6 +69,13 @@ def _shares(d: Any, keys: tuple[str, ...], what: str) -> np.ndarray:
     if (p < 0).any() or not math.isclose(p.sum(), 1.0, abs_tol=1e-9):
         raise ConfigError(f"collect.sampler.{what} shares must be >= 0 and sum to 1, got {dict(d)}")
     return p
+
+
+def _flag(d: Mapping[str, Any], key: str) -> bool:
+    v = d.get(key, False)
+    if not isinstance(v, bool):
+        raise ConfigError(f"collect.sampler.{key} must be true or false, got {v!r}")
+    return v
 
 
 def _prob(d: Mapping[str, Any], key: str) -> float:
@@ -84,6 +104,7 @@ class CoverageSampler:
     load_mass: tuple[float, float]
     max_resample: int
     sequences: tuple[str, ...] = ()
+    turn_clearance: bool = False
     robot: RobotSpec = RobotSpec()
 
     @classmethod
@@ -91,7 +112,7 @@ class CoverageSampler:
         d = {k: v for k, v in dict(d).items() if k != "name"}
         known = {"n_objects", "p_box", "placement", "p_crane_loaded", "loaded_under_magnet", "magnet_yaw_deg",
                  "area", "box", "sphere", "crane_load", "max_resample"}
-        optional = {"sequences"}
+        optional = {"sequences", "turn_clearance"}
         extra, missing = set(d) - known - optional, known - set(d)
         if extra or missing:
             raise ConfigError(f"collect.sampler (coverage): unknown key(s) {sorted(extra)}, missing {sorted(missing)}; "
@@ -118,6 +139,7 @@ class CoverageSampler:
             load_mass=_range(d["crane_load"]["mass"], "crane_load.mass", positive=True),
             max_resample=int(d["max_resample"]),
             sequences=check_sequences(d.get("sequences") or (), "collect.sampler.sequences"),
+            turn_clearance=_flag(d, "turn_clearance"),
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -142,7 +164,13 @@ class CoverageSampler:
                 else SceneObject("sphere", (diameter,), (x, y), mass=sphere_mass)
         pose = placement.START if where == "magnet" else placement.poses(atomic(which), self.robot)[-1]
         half = placement.half_extent(size[0], size[1], rel_yaw) if box else diameter / 2
-        at = placement.under_magnet(pose, self.robot, half, along, lateral)
+        min_centre = 0.0
+        if self.turn_clearance and where == "one_action" and which in ("turn-left", "turn-right"):
+            radius = placement.body_radius(self.robot) + TURN_GAP
+            min_centre = placement.clear_of_circle(radius, size[0] / 2, size[1] / 2, rel_yaw) if box \
+                else placement.clear_of_circle(radius, diameter / 2)
+            along = 0.0   # already pushed out: the magnet ends 1-4 cm inside the near side
+        at = placement.under_magnet(pose, self.robot, half, along, lateral, min_centre=min_centre)
         return SceneObject("box", size, at, yaw=pose[2] + rel_yaw, mass=box_mass) if box \
             else SceneObject("sphere", (diameter,), at, mass=sphere_mass)
 

@@ -80,13 +80,31 @@ def footprints_apart(a: SceneObject, b: SceneObject, gap: float) -> bool:
 
 
 def under_magnet(pose: Pose, robot: RobotSpec, half_extent: float, along: float = 0.0,
-                 lateral: float = 0.0) -> tuple[float, float]:
+                 lateral: float = 0.0, min_centre: float = 0.0) -> tuple[float, float]:
     """Centre of an object right under the magnet at ``pose`` whose extent along the heading
     is ``half_extent``: on the magnet axis, or further out until its near side clears the
-    body's front face by 1 cm (an object that overlapped the body could not be there);
+    body's front face by 1 cm (an object that overlapped the body could not be there), and
+    at least ``min_centre`` ahead of the pose's centre (:func:`clear_of_circle`);
     ``along``/``lateral`` shift it (metres, ahead/left)."""
-    centre = max(robot.magnet_x, robot.length / 2 + half_extent + 0.01) + along
+    centre = max(robot.magnet_x, robot.length / 2 + half_extent + 0.01, min_centre) + along
     return ahead(pose, centre, lateral)
+
+
+def clear_of_circle(radius: float, half_x: float, half_y: float | None = None, yaw: float = 0.0,
+                    step: float = 0.001) -> float:
+    """The smallest distance ahead of a pose's centre at which an object centred on the
+    heading keeps all of its footprint at least ``radius`` from that centre: a sphere of
+    radius ``half_x`` (``half_y`` None), or a box of half sizes ``half_x x half_y`` turned
+    by ``yaw`` relative to the heading (its nearest corner or face, to ``step``)."""
+    if half_y is None:
+        return radius + half_x
+    c, s = math.cos(yaw), math.sin(yaw)
+    centre = radius
+    while True:   # the pose's centre in the box's frame, then its distance to the box
+        lx, ly = -centre * c, centre * s
+        if math.hypot(max(abs(lx) - half_x, 0.0), max(abs(ly) - half_y, 0.0)) >= radius:
+            return centre
+        centre += step
 
 
 def half_extent(size_x: float, size_y: float, yaw: float) -> float:
