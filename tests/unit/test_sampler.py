@@ -264,3 +264,71 @@ def test_a_sequence_that_ends_in_a_lift_is_placed_where_its_move_ends() -> None:
         sim.reset(out.scene)
         lifted += perform(sim, "move-forward+lift").held is not None
     assert lifted >= 15 and started == 0, (lifted, started)
+
+
+# ------------------------------------------ collect.sampler.turn_clearance (objects for a turn)
+def _box_corners(o) -> list[tuple[float, float]]:
+    c, s = math.cos(o.yaw), math.sin(o.yaw)
+    return [(o.position[0] + c * dx - s * dy, o.position[1] + s * dx + c * dy)
+            for dx in (-o.size[0] / 2, o.size[0] / 2) for dy in (-o.size[1] / 2, o.size[1] / 2)]
+
+
+def test_clear_of_circle_is_the_nearest_distance_that_keeps_the_footprint_out() -> None:
+    from affexp.simulators import placement
+    from affexp.types import SceneObject
+
+    assert placement.clear_of_circle(0.3, 0.05) == pytest.approx(0.35)            # a sphere
+    for hx, hy, yaw in [(0.06, 0.06, 0.0), (0.10, 0.06, 0.5), (0.07, 0.09, -0.4)]:
+        c = placement.clear_of_circle(0.3, hx, hy, yaw)
+        def nearest(centre: float) -> float:   # densely sampled edges of the turned box
+            box = SceneObject("box", (2 * hx, 2 * hy, 0.1), (centre, 0.0), yaw=yaw)
+            pts = _box_corners(box)
+            edge = [(a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]))
+                    for a, b in zip(pts, [pts[1], pts[3], pts[0], pts[2]]) for t in np.linspace(0, 1, 201)]
+            return min(math.hypot(*p) for p in edge + pts)
+        assert nearest(c) >= 0.3 - 1e-4 and nearest(c - 0.002) < 0.3, (hx, hy, yaw)
+
+
+def test_turn_clearance_keeps_boxes_placed_for_a_turn_off_the_swept_circle_and_turning_then_lifting_lifts_them() -> None:
+    """Boxes placed for a bare turn stand clear of the circle the body's corners sweep (so no
+    setting is drawn again for them) and, in the kinematic world, the turn brings each under
+    the magnet; the default keeps the old draws exactly."""
+    from affexp.simulators import placement
+    from affexp.simulators.behaviours import perform
+    from affexp.simulators.kinematic import KinematicSimulator
+    from affexp.simulators.spec import RobotSpec
+
+    only = dict(placement={"area": 0.0, "magnet": 0.0, "one_action": 1.0}, n_objects={"none": 0, "one": 1, "two": 0},
+                p_box=1.0, p_crane_loaded=0.0)
+    assert [coverage(**only).sample(setting_streams(5, i)[0]).to_json() for i in range(40)] == \
+        [coverage(**only, turn_clearance=False).sample(setting_streams(5, i)[0]).to_json() for i in range(40)]
+    with pytest.raises(ConfigError, match="turn_clearance must be true or false"):
+        coverage(turn_clearance="yes")
+    radius = placement.body_radius(RobotSpec())
+    sim = KinematicSimulator(scanner={"rows": 10, "cols": 10})
+    results = {False: [], True: []}
+    for clear in (False, True):
+        s = coverage(**only, turn_clearance=clear)
+        for i in range(90):
+            box = s.sample(setting_streams(0, i)[0]).objects[0]
+            bearing = math.degrees(math.atan2(box.position[1], box.position[0]))
+            if abs(bearing) < 20:
+                continue                       # placed for the move forward
+            turn = "turn-left" if bearing > 0 else "turn-right"
+            clear_of_sweep = min(math.hypot(*p) for p in _box_corners(box)) >= radius
+            try:
+                sim.reset(Scene(objects=(box,)))
+            except ConfigError:
+                results[clear].append((clear_of_sweep, "overlaps the body"))
+                continue
+            perform(sim, turn)
+            results[clear].append((clear_of_sweep, perform(sim, "lift").held is not None))
+    # kinematic world, 55 boxes each way: default 41 overlap the body and none is lifted;
+    # with the clearance none overlaps or is swept and 47 are lifted (the rest have the
+    # magnet within the attach margin of the near side: thin boxes turned by up to 30 deg)
+    cleared = results[True]
+    assert len(cleared) >= 40 and all(c and lifted != "overlaps the body" for c, lifted in cleared), cleared
+    assert sum(lifted is True for _, lifted in cleared) >= 0.75 * len(cleared)
+    before = results[False]
+    assert sum(lifted == "overlaps the body" for _, lifted in before) >= 0.5 * len(before)
+    assert sum(lifted is True for _, lifted in before) <= 0.1 * len(before)

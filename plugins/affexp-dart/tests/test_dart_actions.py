@@ -138,3 +138,29 @@ def test_drop_while_empty_leaves_the_scene_as_it_was(sim):
     gt = sim.act("drop")
     assert gt.held is None
     assert _moved(gt.objects[0], start.objects[0]) < 1e-6
+
+
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_a_box_the_coverage_sampler_places_for_a_turn_is_lifted_after_that_turn(sim, index):
+    """``collect.sampler.turn_clearance``: the box stands clear of the body (the scene builds)
+    and of the corners' sweep (the turn does not touch it), and the turn brings it under
+    the magnet."""
+    import yaml
+    from pathlib import Path
+
+    import numpy as np
+
+    import affexp
+    from affexp.collection.sampler import build_sampler
+
+    node = yaml.safe_load((Path(affexp.__file__).parent / "conf" / "collect" / "sampler" / "coverage.yaml").read_text())
+    node.update(placement={"area": 0.0, "magnet": 0.0, "one_action": 1.0}, n_objects={"none": 0, "one": 1, "two": 0},
+                p_box=1.0, p_crane_loaded=0.0, turn_clearance=True)
+    sampler, rng = build_sampler(node), np.random.default_rng(100 + index)
+    scene = next(s for s in (sampler.sample(rng) for _ in range(50))
+                 if abs(math.atan2(s.objects[0].position[1], s.objects[0].position[0])) > math.radians(20))
+    box = scene.objects[0]
+    sim.reset(scene)
+    turned = sim.act("turn-left" if box.position[1] > 0 else "turn-right")
+    assert not turned.touched and _moved(turned.objects[0], box) < 0.005
+    assert sim.act("lift").held == 0
