@@ -123,8 +123,9 @@ def collect_settings_hash_parts(settings: Mapping[str, Any], simulator_cfg: Mapp
                                 features_cfg: Mapping[str, Any], seed: int) -> dict[str, Any]:
     """What identifies a collected dataset: pass it to ``stage_dir(cache_dir, "collect", ...)``."""
     cfg = CollectConfig.from_config(settings)
-    # No sequences is the sampler as it was before the key existed: the same data, the same key.
-    sampler = {k: v for k, v in cfg.sampler.items() if not (k == "sequences" and not v)}
+    # No sequences, or no turn clearance, is the sampler as it was before the key existed:
+    # the same data, the same key.
+    sampler = {k: v for k, v in cfg.sampler.items() if not (k in ("sequences", "turn_clearance") and not v)}
     return {"format": FORMAT, "seed": check_seed(seed), "settings": cfg.settings, "sampler": sampler,
             "simulator": plain(simulator_cfg), "features": plain(features_cfg)}
 

@@ -213,6 +213,16 @@ def test_hash_parts_ignore_how_the_data_is_computed() -> None:
     assert a != collect_settings_hash_parts(collect_cfg(), simulator_cfg(), features_cfg(), 1)
 
 
+def test_a_sampler_option_left_off_keeps_the_dataset_key_of_the_sampler_without_it() -> None:
+    """``turn_clearance: false`` draws what the sampler drew before the key existed, so its
+    datasets keep their key (and their cache); ``true`` is another dataset."""
+    cover = load(CONF / "collect" / "sampler" / "coverage.yaml")
+    without = {k: v for k, v in cover.items() if k != "turn_clearance"}
+    parts = [collect_settings_hash_parts(collect_cfg(sampler=s), simulator_cfg(), features_cfg(), 0)
+             for s in (without, {**without, "turn_clearance": False}, {**without, "turn_clearance": True})]
+    assert parts[0] == parts[1] != parts[2]
+
+
 class FakeClient:
     """Stands in for MlflowClient: records what the tracker sends."""
 

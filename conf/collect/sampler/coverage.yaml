@@ -22,6 +22,13 @@ placement: {area: 0.5, magnet: 0.25, one_action: 0.25}
 # entity instead of chaining predictions. The one_action placement then also puts objects
 # where a sequence brings them under the magnet. [] tries the five actions only.
 sequences: []
+# An object placed for a bare turn stands clear of the circle the body's corners sweep
+# (affexp/collection/coverage.py, TURN_GAP): without it most boxes placed there overlap the
+# front corner, the setting is drawn again, and a turn brought a box under the magnet in 3-5
+# of 1 000 settings (16-17 with it, seed 0). Measured (docs/science.md, "Boxes beside the
+# robot"): development set +4-5 points of right decisions on two seeds, but approach
+# negatives with a plan 0 -> 15 % and, on one held-out seed, lift 60 -> 26 %; so off.
+turn_clearance: false
 # A box hangs from the crane (drop has something to drop) ...
 p_crane_loaded: 0.30
 # ... and then the first object goes under the magnet with this probability, so that drop
