@@ -25,9 +25,11 @@ sequences: []
 # An object placed for a bare turn stands clear of the circle the body's corners sweep
 # (affexp/collection/coverage.py, TURN_GAP): without it most boxes placed there overlap the
 # front corner, the setting is drawn again, and a turn brought a box under the magnet in 3-5
-# of 1 000 settings (16-17 with it, seed 0). Measured (docs/science.md, "Boxes beside the
-# robot"): development set +4-5 points of right decisions on two seeds, but approach
-# negatives with a plan 0 -> 15 % and, on one held-out seed, lift 60 -> 26 %; so off.
+# of 1 000 settings (12-14 with it, seed 0). Measured with method=affexp, 3 seeds
+# (docs/science.md, "Boxes beside the robot"): turn-then-lift scenes 4 -> 8 of 12, but
+# right decisions on the development set 75.6 -> 73.7 % (+5 on two seeds; on seed 1 lift
+# fell to 24 %, the rope's tension left out of lift's features) and approach negatives with
+# a plan 7 -> 20 %; so off.
 turn_clearance: false
 # A box hangs from the crane (drop has something to drop) ...
 p_crane_loaded: 0.30
