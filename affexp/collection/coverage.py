@@ -19,11 +19,10 @@ draws each setting as:
 ``turn_clearance``: an object placed where a bare turn brings it under the magnet stands
 outside the circle the body's corners sweep in the turn (:func:`placement.body_radius`),
 its nearest point ``TURN_GAP`` beyond it, so the magnet meets it 1-4 cm in from its near
-side. Without it
-the object sits where the magnet is, 10 cm ahead of the front face: at the start most boxes
-there overlap the body's front corner, the setting is drawn again, and a turn brought a
-box under the magnet in 3-5 of 1 000 settings (seed 0's data). Off (the default), the
-draws are those of a sampler without the key.
+side. Without it the object sits where the magnet is, 10 cm ahead of the front face: at
+the start most boxes there overlap the body's front corner, the setting is drawn again,
+and a turn brought a box under the magnet in 3-5 of 1 000 settings (seed 0's data). Off
+(the default), the draws are those of a sampler without the key.
 
 ``sequences`` (sequence behaviours such as ``turn-left+move-forward``,
 :mod:`affexp.simulators.behaviours`) are tried in every setting after the atomic actions,
@@ -57,8 +56,9 @@ PLACEMENTS: tuple[str, ...] = ("area", "magnet", "one_action")
 #: Where "one action" starts from: the nominal pose the action would end in, undone.
 _ONE_ACTION = ("move-forward", "turn-left", "turn-right")
 #: ``turn_clearance``: how far (m) an object placed for a bare turn keeps from the circle the
-#: body's corners sweep. The magnet must stay 2 cm inside the box's top face
-#: (``attach_margin``): with 5 mm it is, for 78 % of the sizes and yaws drawn.
+#: body's corners sweep. DART attaches a box when the magnet's axis is 2 cm inside its top
+#: face (``attach_margin``); with 5 mm the axis is at least 2.5 cm inside for 78 % of the
+#: sizes and yaws drawn (1.3 cm at worst), and 45 of 46 such boxes were lifted in DART.
 TURN_GAP = 0.005
 
 

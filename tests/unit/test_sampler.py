@@ -273,6 +273,13 @@ def _box_corners(o) -> list[tuple[float, float]]:
             for dx in (-o.size[0] / 2, o.size[0] / 2) for dy in (-o.size[1] / 2, o.size[1] / 2)]
 
 
+def _distance_from_origin(o) -> float:
+    """Distance from the robot's centre (the origin) to the box's footprint."""
+    c, s = math.cos(-o.yaw), math.sin(-o.yaw)
+    lx, ly = c * -o.position[0] - s * -o.position[1], s * -o.position[0] + c * -o.position[1]
+    return math.hypot(max(abs(lx) - o.size[0] / 2, 0.0), max(abs(ly) - o.size[1] / 2, 0.0))
+
+
 def test_clear_of_circle_is_the_nearest_distance_that_keeps_the_footprint_out() -> None:
     from affexp.simulators import placement
     from affexp.types import SceneObject
@@ -315,7 +322,7 @@ def test_turn_clearance_keeps_boxes_placed_for_a_turn_off_the_swept_circle_and_t
             if abs(bearing) < 20:
                 continue                       # placed for the move forward
             turn = "turn-left" if bearing > 0 else "turn-right"
-            clear_of_sweep = min(math.hypot(*p) for p in _box_corners(box)) >= radius
+            clear_of_sweep = _distance_from_origin(box) >= radius
             try:
                 sim.reset(Scene(objects=(box,)))
             except ConfigError:
@@ -324,8 +331,7 @@ def test_turn_clearance_keeps_boxes_placed_for_a_turn_off_the_swept_circle_and_t
             perform(sim, turn)
             results[clear].append((clear_of_sweep, perform(sim, "lift").held is not None))
     # kinematic world, 55 boxes each way: default 41 overlap the body and none is lifted;
-    # with the clearance none overlaps or is swept and 47 are lifted (the rest have the
-    # magnet within the attach margin of the near side: thin boxes turned by up to 30 deg)
+    # with the clearance none overlaps or is swept and 47 are lifted (in DART, 45 of 46)
     cleared = results[True]
     assert len(cleared) >= 40 and all(c and lifted != "overlaps the body" for c, lifted in cleared), cleared
     assert sum(lifted is True for _, lifted in cleared) >= 0.75 * len(cleared)

@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
+import numpy as np
 import pytest
+import yaml
 
+import affexp
+from affexp.collection.sampler import build_sampler
 from affexp.types import Scene, SceneObject
 
 pytestmark = pytest.mark.dart
@@ -145,14 +150,6 @@ def test_a_box_the_coverage_sampler_places_for_a_turn_is_lifted_after_that_turn(
     """``collect.sampler.turn_clearance``: the box stands clear of the body (the scene builds)
     and of the corners' sweep (the turn does not touch it), and the turn brings it under
     the magnet."""
-    import yaml
-    from pathlib import Path
-
-    import numpy as np
-
-    import affexp
-    from affexp.collection.sampler import build_sampler
-
     node = yaml.safe_load((Path(affexp.__file__).parent / "conf" / "collect" / "sampler" / "coverage.yaml").read_text())
     node.update(placement={"area": 0.0, "magnet": 0.0, "one_action": 1.0}, n_objects={"none": 0, "one": 1, "two": 0},
                 p_box=1.0, p_crane_loaded=0.0, turn_clearance=True)
