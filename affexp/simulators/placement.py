@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from affexp.simulators.kinematic_geometry import point_rect_distance
 from affexp.simulators.spec import RobotSpec
 from affexp.types import SceneObject
 
@@ -98,13 +99,11 @@ def clear_of_circle(radius: float, half_x: float, half_y: float | None = None, y
     by ``yaw`` relative to the heading (its nearest corner or face, to ``step``)."""
     if half_y is None:
         return radius + half_x
-    c, s = math.cos(yaw), math.sin(yaw)
+    origin, half = np.zeros(2), np.array([half_x, half_y])
     centre = radius
-    while True:   # the pose's centre in the box's frame, then its distance to the box
-        lx, ly = -centre * c, centre * s
-        if math.hypot(max(abs(lx) - half_x, 0.0), max(abs(ly) - half_y, 0.0)) >= radius:
-            return centre
+    while point_rect_distance(origin, np.array([centre, 0.0]), half, yaw) < radius:
         centre += step
+    return centre
 
 
 def half_extent(size_x: float, size_y: float, yaw: float) -> float:

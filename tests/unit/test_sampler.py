@@ -275,9 +275,9 @@ def _box_corners(o) -> list[tuple[float, float]]:
 
 def _distance_from_origin(o) -> float:
     """Distance from the robot's centre (the origin) to the box's footprint."""
-    c, s = math.cos(-o.yaw), math.sin(-o.yaw)
-    lx, ly = c * -o.position[0] - s * -o.position[1], s * -o.position[0] + c * -o.position[1]
-    return math.hypot(max(abs(lx) - o.size[0] / 2, 0.0), max(abs(ly) - o.size[1] / 2, 0.0))
+    from affexp.simulators.kinematic_geometry import point_rect_distance
+
+    return point_rect_distance(np.zeros(2), np.asarray(o.position[:2]), np.asarray(o.size[:2]) / 2, o.yaw)
 
 
 def test_clear_of_circle_is_the_nearest_distance_that_keeps_the_footprint_out() -> None:
