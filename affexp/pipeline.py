@@ -116,9 +116,20 @@ def learn_key(cfg: DictConfig, dataset_hash: str) -> dict[str, Any]:
     finds an old file); registering it (``tracking.register_model``) is not among them."""
     from affexp.learning.persistence import VERSION
 
-    return {"dataset": dataset_hash, "learn": _plain(cfg.learn), "clusterer": _plain(cfg.clusterer),
-            "classifier": _plain(cfg.classifier), "effect_predictor": _plain(cfg.effect_predictor), "seed": cfg.seed,
+    # Settings added later are left out while they do nothing, so models learned before
+    # they existed are still found (as collect drops ``sequences: []``).
+    learn = _drop_empty(_plain(cfg.learn), ("always_relevant",))
+    predictor = _drop_empty(_plain(cfg.effect_predictor), ("group_weights",))
+    return {"dataset": dataset_hash, "learn": learn, "clusterer": _plain(cfg.clusterer),
+            "classifier": _plain(cfg.classifier), "effect_predictor": predictor, "seed": cfg.seed,
             "model_format": VERSION}
+
+
+def _drop_empty(d: Any, keys: tuple[str, ...]) -> Any:
+    """``d`` without those of ``keys`` whose value is empty (``[]``, ``{}`` or null)."""
+    if not isinstance(d, dict):
+        return d
+    return {k: v for k, v in d.items() if not (k in keys and not v)}
 
 
 def _plain(node: Any, drop: tuple[str, ...] = ()) -> Any:

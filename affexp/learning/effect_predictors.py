@@ -98,6 +98,14 @@ class NeighborEffects(BaseEstimator):
     before; adding a neighbour's change instead predicts negative tensions after a lift
     and a drop of different boxes.
 
+    ``group_weights``: sensor group -> weight of its squared standardised differences in the
+    distance (groups left out weigh 1; the convention of ``learn.group_weights``). Among the
+    1 500 ReliefF features a loaded crane is one standardised feature against ~1 500 scan
+    features, so a box under an empty magnet can have a loaded-crane situation as its
+    nearest neighbour (where lift does nothing); ``{crane: 100}`` makes the rope's tension
+    decide first. Only features the distance reads are weighted (the crane must be among
+    them, e.g. by ``learn.always_relevant``).
+
     ``null_is_zero``: when the classifier names the "nothing happened" class (``learn.null_effect``,
     passed to ``fit`` as ``null_class``), predict exactly no change rather than a neighbour's
     sensor noise, so that the planner's no-op pruning drops the step (a drop the classifier
@@ -107,7 +115,7 @@ class NeighborEffects(BaseEstimator):
 
     def __init__(self, n_neighbors: int = 1, within_class: bool = True, weights: str = "uniform",
                  space: str = "entity", mode: str = "delta", target_groups: tuple[str, ...] | list[str] = (),
-                 null_is_zero: bool = True):
+                 null_is_zero: bool = True, group_weights: dict[str, float] | None = None):
         self.n_neighbors = n_neighbors
         self.within_class = within_class
         self.weights = weights
@@ -115,6 +123,7 @@ class NeighborEffects(BaseEstimator):
         self.mode = mode
         self.target_groups = target_groups
         self.null_is_zero = null_is_zero
+        self.group_weights = group_weights
 
     def _check(self) -> None:
         if isinstance(self.n_neighbors, bool) or not isinstance(self.n_neighbors, int) or self.n_neighbors < 1:
@@ -128,6 +137,11 @@ class NeighborEffects(BaseEstimator):
             raise ConfigError(f"effect_predictor neighbors: null_is_zero must be true or false, got {self.null_is_zero!r}")
         if not isinstance(self.within_class, bool):
             raise ConfigError(f"effect_predictor neighbors: within_class must be true or false, got {self.within_class!r}")
+        weights = self.group_weights or {}
+        if not isinstance(weights, dict) or not all(isinstance(g, str) and isinstance(w, (int, float))
+                                                    and not isinstance(w, bool) and w >= 0 for g, w in weights.items()):
+            raise ConfigError(f"effect_predictor neighbors: group_weights must map sensor groups to weights >= 0, "
+                              f"got {self.group_weights!r}")
         if self.space not in SPACES:
             raise ConfigError(f"effect_predictor neighbors: space must be one of {', '.join(SPACES)}, got {self.space!r}")
         if self.mode not in MODES:
@@ -159,6 +173,20 @@ class NeighborEffects(BaseEstimator):
         current = relevant_effect[self._targets(relevant_effect, layout)]
         return np.asarray(space, dtype=np.int64), np.asarray(current, dtype=np.int64)
 
+    def _group_factors(self, space: np.ndarray, layout: Any) -> np.ndarray:
+        """Per distance column, the factor on its standardised value: sqrt of its group's weight."""
+        factors = np.ones(space.size)
+        if self.group_weights:
+            if layout is None:
+                raise ConfigError("effect_predictor neighbors: group_weights needs the feature layout")
+            known = {b.group for b in layout.blocks}
+            for g, w in self.group_weights.items():
+                if g not in known:
+                    raise ConfigError(f"effect_predictor neighbors: group_weights has {g!r}; the feature "
+                                      f"groups are {', '.join(sorted(known))}")
+                factors[layout.group_mask(g)[space]] = np.sqrt(float(w))
+        return factors
+
     def _targets(self, relevant_effect: np.ndarray, layout: Any) -> np.ndarray:
         """Mask over the relevant effect features predicted as resulting values."""
         if self.mode == "target":
@@ -185,9 +213,9 @@ class NeighborEffects(BaseEstimator):
         X = np.asarray(X)
         effects = np.asarray(effects, dtype=np.float32)
         if relevant_entity is None:
-            if self.mode == "target" or self.space == "effect" or len(self.target_groups):
-                raise ConfigError("effect_predictor neighbors: space=effect, mode=target and target_groups need the "
-                                  "feature indices")
+            if self.mode == "target" or self.space == "effect" or len(self.target_groups) or self.group_weights:
+                raise ConfigError("effect_predictor neighbors: space=effect, mode=target, target_groups and "
+                                  "group_weights need the feature indices")
             relevant_entity, relevant_effect = np.arange(X.shape[1]), np.zeros(0, dtype=np.int64)
         space, current = self._columns(np.asarray(relevant_entity, dtype=np.int64),
                                        np.asarray(relevant_effect, dtype=np.int64), layout)
@@ -202,6 +230,7 @@ class NeighborEffects(BaseEstimator):
         self.mean_ = Z.mean(axis=0, dtype=np.float64) if len(Z) else np.zeros(Z.shape[1])
         std = Z.std(axis=0, dtype=np.float64) if len(Z) else np.ones(Z.shape[1])
         self.scale_ = np.where(std > 1e-12, 1.0 / np.where(std > 1e-12, std, 1.0), 0.0)
+        self.scale_ *= self._group_factors(space, layout)
         self.train_ = np.empty(Z.shape, dtype=np.float32)
         for lo in range(0, len(Z), _BLOCK):   # standardised block by block: no n x d float64 copy
             self.train_[lo:lo + _BLOCK] = (Z[lo:lo + _BLOCK] - self.mean_) * self.scale_

@@ -69,6 +69,20 @@ def _check_inputs(entities: np.ndarray, effects: np.ndarray, actions: np.ndarray
                             f"{layout.n_features} features; the dataset is inconsistent, re-run collect")
 
 
+def with_groups(features: np.ndarray, layout: FeatureLayout, groups: tuple[str, ...]) -> np.ndarray:
+    """``features`` and every feature of the sensor ``groups`` (``learn.always_relevant``), sorted.
+
+    ReliefF ranks ~35 k features by 20 samples per class; the rope's tension, the one
+    feature that tells a loaded crane from an empty one, then falls outside lift's top 1 500
+    in 4 of 6 models measured (ranks 1 135-2 275), and a box under an empty magnet gets
+    the nearest neighbours of boxes under a loaded one, where lift does nothing.
+    """
+    if not groups:
+        return features
+    extra = np.flatnonzero(np.logical_or.reduce([layout.group_mask(g) for g in groups]))
+    return np.union1d(features, extra).astype(np.int64)
+
+
 def null_class(values: np.ndarray, rel_effect: np.ndarray, layout: FeatureLayout, labels: np.ndarray,
                settings: Any) -> int | None:
     """Id 0 when the classes have a "nothing happened" class (``learn.null_effect``), else None."""
@@ -129,6 +143,7 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
         weights = relieff_weights(sample, labels[sub], settings.relieff.n_neighbors)
         top = np.argsort(-weights, kind="stable")[: settings.relieff.n_features]
         rel_entity = np.sort(top).astype(np.int64)
+    rel_entity = with_groups(rel_entity, layout, settings.always_relevant)
     lap("relieff")
 
     x = read_block(entities, rows, rel_entity).astype(np.float64)

@@ -42,6 +42,7 @@ class LearnSettings:
     prototype: str = "mean"
     class_weight: str | None = None
     action_classifiers: Mapping[str, Any] = field(default_factory=dict)
+    always_relevant: tuple[str, ...] = ()
     relieff: ReliefSettings = field(default_factory=ReliefSettings)
     holdout: float = 0.25
     cv_folds: int = 0
@@ -84,6 +85,10 @@ class LearnSettings:
                 isinstance(v, str) or (isinstance(v, Mapping) and "name" in v) for v in per_action.values()):
             raise ConfigError(f"learn.action_classifiers must map action names to a classifier name or a mapping "
                               f"with a name (e.g. {{lift: knn}}), got {per_action!r}")
+        always = d.get("always_relevant") or ()
+        if isinstance(always, str) or not all(isinstance(g, str) for g in always) or set(always) - set(GROUPS):
+            raise ConfigError(f"learn.always_relevant is a list of sensor groups ({', '.join(GROUPS)}), "
+                              f"got {always!r}")
         null = d.get("null_effect")
         out = cls(
             change_threshold=float(d.get("change_threshold", 0.02)),
@@ -97,6 +102,7 @@ class LearnSettings:
             prototype=str(d.get("prototype", "mean")),
             class_weight=None if d.get("class_weight") is None else str(d["class_weight"]),
             action_classifiers={str(a): (v if isinstance(v, str) else dict(v)) for a, v in per_action.items()},
+            always_relevant=tuple(g for g in GROUPS if g in set(always)),
             relieff=ReliefSettings(**{k: int(v) for k, v in rel.items()}),
             holdout=float(d.get("holdout", 0.25)),
             cv_folds=int(d.get("cv_folds", 0)),
@@ -139,6 +145,7 @@ class LearnSettings:
         d["kind_weights"] = dict(self.kind_weights)
         d["relevance_max_change"] = dict(self.relevance_max_change)
         d["action_classifiers"] = dict(self.action_classifiers)
+        d["always_relevant"] = list(self.always_relevant)
         return d
 
     def classifier_for(self, action: str, default: Mapping[str, Any] | str) -> Mapping[str, Any] | str:

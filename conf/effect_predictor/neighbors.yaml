@@ -24,3 +24,9 @@ null_is_zero: true
 # Sensor groups predicted as resulting values even in delta mode (e.g. [crane]: after a drop
 # the rope carries nothing, after a lift the load's weight). [] keeps every feature a change.
 target_groups: [crane]
+# Weights of sensor groups' squared standardised differences in "most similar" (groups left
+# out weigh 1, as in learn.group_weights). One crane feature against ~1 500 scan features
+# hardly counts, so a box under an empty magnet can get a loaded crane's situation, where
+# lift does nothing; {crane: 100} lets the tension decide first (the crane must be among
+# the inputs, learn.always_relevant). null: every standardised feature weighs the same.
+group_weights: null

@@ -47,6 +47,13 @@ class_weight: null
 # null: every action uses the classifier config group's (classifier=svm), as the thesis does.
 action_classifiers: null
 
+# Not in the thesis: sensor groups (scanner, encoders, crane) whose entity features are
+# always among every action's relevant entity features, besides ReliefF's top n_features.
+# ReliefF ranks ~35 k features from 20 samples per class and left the rope's tension - what
+# tells a loaded crane from an empty one - out of lift's top 1 500 in 4 of 6 models
+# measured (ranks 1 135-2 275). [] keeps ReliefF's choice alone, as the thesis does.
+always_relevant: []
+
 # 6.2.2: the effect prototype added to an entity to predict the next one: "mean" of the
 # class, or "medoid" (the member closest to the mean). The thesis found the mean too weak
 # (plans undershoot, 7.4.2) and the medoid prone to over-generalise (7.7).
