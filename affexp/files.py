@@ -42,6 +42,14 @@ def plain_config(value: Any) -> Any:
     return value
 
 
+def without_empty(d: Mapping[str, Any], keys: tuple[str, ...]) -> dict[str, Any]:
+    """``d`` without those of ``keys`` whose value is empty (``[]``, ``{}``, false or null).
+
+    A setting added to a cache key later is left out while it does nothing, so the outputs
+    stored before it existed keep their key."""
+    return {k: v for k, v in d.items() if not (k in keys and not v)}
+
+
 def config_hash(parts: Mapping[str, Any]) -> str:
     """Stable short hash of plain (JSON-serialisable) config parts."""
     blob = json.dumps(plain_config(parts), sort_keys=True, separators=(",", ":"), default=str)

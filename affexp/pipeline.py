@@ -18,6 +18,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from affexp.errors import ConfigError
+from affexp.files import without_empty
 from affexp.recording import Recorder
 from affexp.stages.cache import is_complete, remove_if_unused, stage_dir, stage_lock
 from affexp.tracking import Tracker
@@ -116,20 +117,12 @@ def learn_key(cfg: DictConfig, dataset_hash: str) -> dict[str, Any]:
     finds an old file); registering it (``tracking.register_model``) is not among them."""
     from affexp.learning.persistence import VERSION
 
-    # Settings added later are left out while they do nothing, so models learned before
-    # they existed are still found (as collect drops ``sequences: []``).
-    learn = _drop_empty(_plain(cfg.learn), ("always_relevant",))
-    predictor = _drop_empty(_plain(cfg.effect_predictor), ("group_weights",))
+    # Settings added later count only when set (models learned before them keep their key).
+    learn = without_empty(_plain(cfg.learn), ("always_relevant",))
+    predictor = without_empty(_plain(cfg.effect_predictor), ("group_weights",))
     return {"dataset": dataset_hash, "learn": learn, "clusterer": _plain(cfg.clusterer),
             "classifier": _plain(cfg.classifier), "effect_predictor": predictor, "seed": cfg.seed,
             "model_format": VERSION}
-
-
-def _drop_empty(d: Any, keys: tuple[str, ...]) -> Any:
-    """``d`` without those of ``keys`` whose value is empty (``[]``, ``{}`` or null)."""
-    if not isinstance(d, dict):
-        return d
-    return {k: v for k, v in d.items() if not (k in keys and not v)}
 
 
 def _plain(node: Any, drop: tuple[str, ...] = ()) -> Any:

@@ -17,7 +17,7 @@ from affexp.collection.backends import BACKENDS
 from affexp.collection.sampler import build_sampler
 from affexp.data.hashing import FORMAT
 from affexp.errors import ConfigError
-from affexp.files import config_hash
+from affexp.files import config_hash, without_empty
 
 
 def _containers(value: Any) -> Any:
@@ -125,7 +125,7 @@ def collect_settings_hash_parts(settings: Mapping[str, Any], simulator_cfg: Mapp
     cfg = CollectConfig.from_config(settings)
     # No sequences, or no turn clearance, is the sampler as it was before the key existed:
     # the same data, the same key.
-    sampler = {k: v for k, v in cfg.sampler.items() if not (k in ("sequences", "turn_clearance") and not v)}
+    sampler = without_empty(cfg.sampler, ("sequences", "turn_clearance"))
     return {"format": FORMAT, "seed": check_seed(seed), "settings": cfg.settings, "sampler": sampler,
             "simulator": plain(simulator_cfg), "features": plain(features_cfg)}
 

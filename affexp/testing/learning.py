@@ -5,11 +5,13 @@ assert the scikit-learn contract the learning phase relies on, including that a 
 survives affexp's model file (its types trusted: see :mod:`affexp.learning.trust`); ``sklearn.cluster.KMeans()``
 and ``sklearn.svm.SVC()`` pass as they are. :func:`synthetic_relations` makes relation
 instances with the thesis' feature layout (~35 k features) and a few effect types per
-action whose occurrence depends on the entity, for tests and benchmarks.
+action whose occurrence depends on the entity, for tests and benchmarks; :func:`fit_synthetic`
+learns a quick model of them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from tempfile import TemporaryDirectory
 from typing import Any
@@ -229,3 +231,15 @@ def synthetic_relations(layout: FeatureLayout, n_per_action: int, seed: int = 0,
         entities[i] = x
         effects[i] = e
     return {"entities": entities, "effects": effects, "actions": actions, "cells": cells, "box": box, "kind": kind}
+
+
+def fit_synthetic(layout: FeatureLayout, relations: Mapping[str, Any], settings: Mapping[str, Any] | None = None,
+                  *, effect_predictor: Mapping[str, Any] | str = "prototype") -> Any:
+    """A quick model of :func:`synthetic_relations`: k-means with 4 classes, ReliefF's top
+    30 features from 5 samples a class, SVMs, seed 0; ``settings`` add learn settings."""
+    from affexp.learning.fit import fit_affordance_model
+
+    learn = {"relieff": {"n_features": 30, "samples_per_class": 5}, **dict(settings or {})}
+    return fit_affordance_model(relations["entities"], relations["effects"], relations["actions"], layout,
+                                clusterer={"name": "kmeans", "n_clusters": 4}, classifier={"name": "svm"},
+                                settings=learn, seed=0, effect_predictor=effect_predictor)

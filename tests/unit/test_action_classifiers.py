@@ -8,12 +8,8 @@ from sklearn.neighbors import KNeighborsClassifier
 from sklearn.pipeline import Pipeline
 
 from affexp.errors import ConfigError
-from affexp.learning.fit import fit_affordance_model
 from affexp.learning.settings import LearnSettings
-from affexp.testing.learning import synthetic_relations, thesis_layout
-
-CLUSTERER = {"name": "kmeans", "n_clusters": 4}
-SETTINGS = {"relieff": {"n_features": 30, "samples_per_class": 5}}
+from affexp.testing.learning import fit_synthetic, synthetic_relations, thesis_layout
 
 
 @pytest.fixture(scope="module")
@@ -23,9 +19,7 @@ def data():
 
 
 def _fit(data, **extra):
-    layout, d = data
-    return fit_affordance_model(d["entities"], d["effects"], d["actions"], layout, clusterer=CLUSTERER,
-                                classifier={"name": "svm"}, settings={**SETTINGS, **extra}, seed=0)
+    return fit_synthetic(*data, extra)
 
 
 def test_the_named_action_gets_its_own_classifier_and_the_report_says_so(data):

@@ -9,13 +9,9 @@ from omegaconf import OmegaConf
 from affexp.errors import ConfigError
 from affexp.features.layout import Block, FeatureLayout
 from affexp.learning.effect_predictors import NeighborEffects
-from affexp.learning.fit import fit_affordance_model
 from affexp.learning.settings import LearnSettings
 from affexp.pipeline import learn_key
-from affexp.testing.learning import synthetic_relations, thesis_layout
-
-CLUSTERER = {"name": "kmeans", "n_clusters": 4}
-SETTINGS = {"relieff": {"n_features": 30, "samples_per_class": 5}}
+from affexp.testing.learning import fit_synthetic, synthetic_relations, thesis_layout
 
 
 @pytest.fixture(scope="module")
@@ -25,10 +21,7 @@ def data():
 
 
 def _fit(data, **extra):
-    layout, d = data
-    return fit_affordance_model(d["entities"], d["effects"], d["actions"], layout, clusterer=CLUSTERER,
-                                classifier={"name": "svm"}, settings={**SETTINGS, **extra}, seed=0,
-                                effect_predictor={"name": "neighbors"})
+    return fit_synthetic(*data, extra, effect_predictor={"name": "neighbors"})
 
 
 def test_the_named_groups_join_relieffs_features_for_every_action(data):
@@ -83,7 +76,7 @@ def test_a_weighted_crane_picks_the_neighbour_with_the_same_load():
 
 
 def _key(**changes):
-    cfg = OmegaConf.create({"learn": {"prototype": "mean", **changes.get("learn", {})}, "clusterer": CLUSTERER,
+    cfg = OmegaConf.create({"learn": {"prototype": "mean", **changes.get("learn", {})}, "clusterer": {"name": "kmeans"},
                             "classifier": {"name": "svm"}, "seed": 0,
                             "effect_predictor": {"name": "neighbors", **changes.get("effect_predictor", {})}})
     return learn_key(cfg, "data")
