@@ -143,7 +143,7 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
         weights = relieff_weights(sample, labels[sub], settings.relieff.n_neighbors)
         top = np.argsort(-weights, kind="stable")[: settings.relieff.n_features]
         rel_entity = np.sort(top).astype(np.int64)
-    rel_entity = with_groups(rel_entity, layout, settings.always_relevant)
+    rel_entity = with_groups(rel_entity, layout, settings.always_relevant_for(action))
     lap("relieff")
 
     x = read_block(entities, rows, rel_entity).astype(np.float64)
@@ -159,7 +159,7 @@ def fit_action(entities: np.ndarray, effects: np.ndarray, rows: np.ndarray, acti
     model_clf = fit_or_constant(make, x, labels, settings.class_weight)
     lap("classifier")
     kept = means if settings.prototype == "mean" else medoids
-    predictor = build_effect_predictor(effect_predictor)
+    predictor = build_effect_predictor(settings.effect_predictor_for(action, effect_predictor))
     inputs = np.asarray(predictor.input_features(rel_entity, rel_effect, layout), dtype=np.int64) \
         if hasattr(predictor, "input_features") else rel_entity
     xin = x if np.array_equal(inputs, rel_entity) else read_block(entities, rows, inputs)
@@ -215,12 +215,15 @@ def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.
     per_action: dict[str, Any] = {}
     start = time.perf_counter()
     order = _ordered_actions(actions)
-    unknown = sorted(set(s.action_classifiers) - set(order))
+    unknown = sorted(s.named_actions() - set(order))
     if unknown:
-        raise ConfigError(f"learn.action_classifiers names action(s) {unknown} that the dataset does not have; "
+        raise ConfigError(f"learn's per-action settings (action_classifiers, action_effect_predictors, "
+                          f"always_relevant) name action(s) {unknown} that the dataset does not have; "
                           f"its actions are {', '.join(order)}")
     for a, cfg in s.action_classifiers.items():
         build_classifier(cfg, 0)   # an unknown name or bad parameter fails before minutes of fitting
+    for a in s.action_effect_predictors:
+        build_effect_predictor(s.effect_predictor_for(a, effect_predictor))
     with Progress("learn", len(order), "actions", interval=0, bar=False) as progress:
         for a in order:
             rows = np.flatnonzero(actions == a)

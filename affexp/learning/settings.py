@@ -42,7 +42,8 @@ class LearnSettings:
     prototype: str = "mean"
     class_weight: str | None = None
     action_classifiers: Mapping[str, Any] = field(default_factory=dict)
-    always_relevant: tuple[str, ...] = ()
+    always_relevant: tuple[str, ...] | Mapping[str, tuple[str, ...]] = ()
+    action_effect_predictors: Mapping[str, Any] = field(default_factory=dict)
     relieff: ReliefSettings = field(default_factory=ReliefSettings)
     holdout: float = 0.25
     cv_folds: int = 0
@@ -86,9 +87,15 @@ class LearnSettings:
             raise ConfigError(f"learn.action_classifiers must map action names to a classifier name or a mapping "
                               f"with a name (e.g. {{lift: knn}}), got {per_action!r}")
         always = d.get("always_relevant") or ()
-        if isinstance(always, str) or not all(isinstance(g, str) for g in always) or set(always) - set(GROUPS):
-            raise ConfigError(f"learn.always_relevant is a list of sensor groups ({', '.join(GROUPS)}), "
-                              f"got {always!r}")
+        per_group = always.values() if isinstance(always, Mapping) else [always]
+        if not all(_is_groups(v) for v in per_group):
+            raise ConfigError(f"learn.always_relevant is a list of sensor groups ({', '.join(GROUPS)}), or a "
+                              f"mapping of action names to such lists, got {always!r}")
+        predictors = d.get("action_effect_predictors") or {}
+        if not isinstance(predictors, Mapping) or not all(isinstance(v, (str, Mapping)) for v in predictors.values()):
+            raise ConfigError(f"learn.action_effect_predictors must map action names to an effect predictor name, "
+                              f"a config with a name, or keys laid over effect_predictor's (e.g. "
+                              f"{{lift: {{group_weights: {{crane: 100}}}}}}), got {predictors!r}")
         null = d.get("null_effect")
         out = cls(
             change_threshold=float(d.get("change_threshold", 0.02)),
@@ -102,7 +109,9 @@ class LearnSettings:
             prototype=str(d.get("prototype", "mean")),
             class_weight=None if d.get("class_weight") is None else str(d["class_weight"]),
             action_classifiers={str(a): (v if isinstance(v, str) else dict(v)) for a, v in per_action.items()},
-            always_relevant=tuple(g for g in GROUPS if g in set(always)),
+            always_relevant=({str(a): _groups(v) for a, v in always.items()} if isinstance(always, Mapping)
+                             else _groups(always)),
+            action_effect_predictors={str(a): (v if isinstance(v, str) else dict(v)) for a, v in predictors.items()},
             relieff=ReliefSettings(**{k: int(v) for k, v in rel.items()}),
             holdout=float(d.get("holdout", 0.25)),
             cv_folds=int(d.get("cv_folds", 0)),
@@ -145,9 +154,43 @@ class LearnSettings:
         d["kind_weights"] = dict(self.kind_weights)
         d["relevance_max_change"] = dict(self.relevance_max_change)
         d["action_classifiers"] = dict(self.action_classifiers)
-        d["always_relevant"] = list(self.always_relevant)
+        d["always_relevant"] = ({a: list(g) for a, g in self.always_relevant.items()}
+                                if isinstance(self.always_relevant, Mapping) else list(self.always_relevant))
+        d["action_effect_predictors"] = dict(self.action_effect_predictors)
         return d
 
     def classifier_for(self, action: str, default: Mapping[str, Any] | str) -> Mapping[str, Any] | str:
         """The classifier config of ``action``: its ``action_classifiers`` entry, else ``default``."""
         return self.action_classifiers.get(action, default)
+
+    def always_relevant_for(self, action: str) -> tuple[str, ...]:
+        """The sensor groups always among ``action``'s relevant entity features."""
+        if isinstance(self.always_relevant, Mapping):
+            return tuple(self.always_relevant.get(action, ()))
+        return tuple(self.always_relevant)
+
+    def effect_predictor_for(self, action: str, default: Mapping[str, Any] | str) -> Mapping[str, Any] | str:
+        """The effect predictor config of ``action``: its ``action_effect_predictors`` entry (a
+        name, a config with a name, or keys laid over ``default``), else ``default``."""
+        own = self.action_effect_predictors.get(action)
+        if own is None:
+            return default
+        if isinstance(own, str) or "name" in own:
+            return own
+        base = {"name": default} if isinstance(default, str) else dict(plain_config(default))
+        return {**base, **own}
+
+    def named_actions(self) -> set[str]:
+        """The actions the per-action settings name (each must be one of the dataset's)."""
+        always = set(self.always_relevant) if isinstance(self.always_relevant, Mapping) else set()
+        return set(self.action_classifiers) | set(self.action_effect_predictors) | always
+
+
+def _is_groups(value: Any) -> bool:
+    return (not isinstance(value, (str, Mapping)) and all(isinstance(g, str) for g in value)
+            and not set(value) - set(GROUPS))
+
+
+def _groups(value: Any) -> tuple[str, ...]:
+    """Sensor groups in the layout's order (so that the order they are given in does not count)."""
+    return tuple(g for g in GROUPS if g in set(value))

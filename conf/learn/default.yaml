@@ -51,8 +51,15 @@ action_classifiers: null
 # always among every action's relevant entity features, besides ReliefF's top n_features.
 # ReliefF ranks ~35 k features from 20 samples per class and left the rope's tension - what
 # tells a loaded crane from an empty one - out of lift's top 1 500 in 4 of 6 models
-# measured (ranks 1 135-2 275). [] keeps ReliefF's choice alone, as the thesis does.
-always_relevant: []
+# measured (ranks 1 135-2 275). Either a list (every action) or per action, e.g.
+# {lift: [crane], drop: [crane]} (null, not [], so that Hydra takes either form). null keeps
+# ReliefF's choice alone, as the thesis does.
+always_relevant: null
+# Not in the thesis: an effect predictor of its own for some actions - a name, a config with
+# a name, or keys laid over the effect_predictor group's config, e.g.
+# {lift: {group_weights: {crane: 100}}} weighs the rope's tension in lift's "most similar"
+# and leaves the moves' and turns' neighbours alone. null: every action uses effect_predictor.
+action_effect_predictors: null
 
 # 6.2.2: the effect prototype added to an entity to predict the next one: "mean" of the
 # class, or "medoid" (the member closest to the mean). The thesis found the mean too weak

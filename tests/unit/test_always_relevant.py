@@ -41,7 +41,44 @@ def test_the_named_groups_join_relieffs_features_for_every_action(data):
     assert kept.report["settings"]["always_relevant"] == ["encoders", "crane"]
 
 
-@pytest.mark.parametrize("bad", ["crane", ["rope"], [3]])
+def test_groups_given_per_action_join_only_those_actions_features(data):
+    layout, d = data
+    plain, kept = _fit(data), _fit(data, always_relevant={"lift": ["crane"]})
+    lift = "lift"
+    crane = set(np.flatnonzero(layout.group_mask("crane")))
+    assert crane <= set(kept[lift].relevant_entity)
+    for action in plain.actions:
+        if action != lift:
+            assert np.array_equal(kept[action].relevant_entity, plain[action].relevant_entity)
+    assert kept.report["settings"]["always_relevant"] == {lift: ["crane"]}
+
+
+def test_an_action_s_own_effect_predictor_lays_its_keys_over_the_group_s(data):
+    layout, d = data
+    first, others = "lift", ["drop", "move-forward", "turn-left", "turn-right"]
+    own = _fit(data, always_relevant={first: ["crane"]},
+               action_effect_predictors={first: {"group_weights": {"crane": 100}}})
+    assert sorted(own.actions) == sorted([first, *others])
+    assert own[first].effect_predictor.group_weights == {"crane": 100}
+    assert own[first].effect_predictor.n_neighbors == 1          # the rest is effect_predictor's
+    assert all(own[a].effect_predictor.group_weights is None for a in others)
+    whole = _fit(data, action_effect_predictors={first: "prototype"})
+    assert type(whole[first].effect_predictor).__name__ != type(whole[others[0]].effect_predictor).__name__
+
+
+@pytest.mark.parametrize("settings", [{"always_relevant": {"fly": ["crane"]}},
+                                      {"action_effect_predictors": {"fly": {"n_neighbors": 3}}}])
+def test_per_action_settings_naming_an_unknown_action_fail_listing_the_actions(data, settings):
+    with pytest.raises(ConfigError, match=r"name action\(s\) \['fly'\].*its actions are"):
+        _fit(data, **settings)
+
+
+def test_an_unknown_effect_predictor_for_one_action_fails_before_fitting(data):
+    with pytest.raises(ConfigError, match="nearest_ghost"):
+        _fit(data, action_effect_predictors={"lift": "nearest_ghost"})
+
+
+@pytest.mark.parametrize("bad", ["crane", ["rope"], [3], {"lift": "crane"}, {"lift": ["rope"]}])
 def test_anything_but_a_list_of_sensor_groups_is_a_config_error(bad):
     with pytest.raises(ConfigError, match="learn.always_relevant is a list of sensor groups"):
         LearnSettings.from_mapping({"always_relevant": bad})
@@ -83,6 +120,9 @@ def _key(**changes):
 
 
 def test_empty_settings_leave_the_model_key_as_before_they_existed():
-    assert _key(learn={"always_relevant": []}, effect_predictor={"group_weights": {}}) == _key()
+    assert _key(learn={"always_relevant": [], "action_effect_predictors": None},
+                effect_predictor={"group_weights": {}}) == _key()
+    assert _key(learn={"always_relevant": None, "action_effect_predictors": {}}) == _key()
+    assert _key(learn={"action_effect_predictors": {"lift": {"group_weights": {"crane": 100}}}}) != _key()
     assert _key(learn={"always_relevant": ["crane"]}) != _key()
     assert _key(effect_predictor={"group_weights": {"crane": 100}}) != _key()
