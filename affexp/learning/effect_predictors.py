@@ -44,7 +44,9 @@ _BLOCK = 1024
 _TRAIN64: "weakref.WeakKeyDictionary[Any, tuple[np.ndarray, np.ndarray]]" = weakref.WeakKeyDictionary()
 #: Feature kinds that say *where* things are (``space: effect``): the grid's distances.
 DISTANCE_KINDS: tuple[str, ...] = ("scan.min", "scan.max", "scan.mean")
-SPACES: tuple[str, ...] = ("entity", "effect")
+SPACES: tuple[str, ...] = ("entity", "effect", "obstacles")
+#: The feature kind ``space: obstacles`` reads: each cell's closest return.
+OBSTACLE_KIND = "scan.min"
 MODES: tuple[str, ...] = ("delta", "target")
 
 
@@ -86,6 +88,14 @@ class NeighborEffects(BaseEstimator):
     distance features (``scan.min/max/mean``) and sensor readings *in the region the action
     changes* (its relevant effect features), standardised - where things are, there, is what
     decides what the action does to them. Features constant in training are ignored.
+    ``obstacles``: over every cell's closest return (``scan.min``), in metres, as *how much
+    closer than usual* it is (the cell's training median minus the value, floored at 0), so
+    that the floor and the empty background count for nothing and two views are alike when
+    things stand at the same places. Measured on the development set's approach scenes
+    whose witness starts with a turn (seed 0): of the turn's five nearest training
+    instances, 33 % (entity), 48 % (effect) and 55 % (obstacles) had an object within 15 cm
+    of the scene's; in the entity space an empty view was nearer than any such instance
+    (the ReliefF features of turn-right hardly cover the cells beside the robot).
 
     ``mode``: ``delta`` adds the neighbours' effects to the entity (``next = e + effect``,
     the thesis' form); ``target`` predicts the neighbours' *resulting* values in the region
@@ -161,6 +171,14 @@ class NeighborEffects(BaseEstimator):
         self._check()
         if self.space == "entity":
             space = relevant_entity
+        elif self.space == "obstacles":
+            if layout is None:
+                raise ConfigError("effect_predictor neighbors: space=obstacles needs the feature layout")
+            if OBSTACLE_KIND not in {b.kind for b in layout.blocks}:
+                raise ConfigError(f"effect_predictor neighbors: space=obstacles reads {OBSTACLE_KIND}, which the "
+                                  f"feature layout does not have; use space=entity")
+            sl = layout.slice(OBSTACLE_KIND)
+            space = np.arange(sl.start, sl.stop)
         else:
             if layout is None:
                 raise ConfigError("effect_predictor neighbors: space=effect needs the feature layout")
@@ -213,8 +231,8 @@ class NeighborEffects(BaseEstimator):
         X = np.asarray(X)
         effects = np.asarray(effects, dtype=np.float32)
         if relevant_entity is None:
-            if self.mode == "target" or self.space == "effect" or len(self.target_groups) or self.group_weights:
-                raise ConfigError("effect_predictor neighbors: space=effect, mode=target, target_groups and "
+            if self.mode == "target" or self.space != "entity" or len(self.target_groups) or self.group_weights:
+                raise ConfigError("effect_predictor neighbors: space=effect|obstacles, mode=target, target_groups and "
                                   "group_weights need the feature indices")
             relevant_entity, relevant_effect = np.arange(X.shape[1]), np.zeros(0, dtype=np.int64)
         space, current = self._columns(np.asarray(relevant_entity, dtype=np.int64),
@@ -227,13 +245,17 @@ class NeighborEffects(BaseEstimator):
         self.current_pos_ = np.searchsorted(self.inputs_, current)
         self.target_cols_ = np.flatnonzero(self._targets(np.asarray(relevant_effect, dtype=np.int64), layout))
         Z = X[:, self.space_pos_]
-        self.mean_ = Z.mean(axis=0, dtype=np.float64) if len(Z) else np.zeros(Z.shape[1])
-        std = Z.std(axis=0, dtype=np.float64) if len(Z) else np.ones(Z.shape[1])
-        self.scale_ = np.where(std > 1e-12, 1.0 / np.where(std > 1e-12, std, 1.0), 0.0)
+        if self.space == "obstacles":   # the usual closest return of each cell, metres kept as they are
+            self.mean_ = np.median(Z, axis=0).astype(np.float64) if len(Z) else np.zeros(Z.shape[1])
+            self.scale_ = np.ones(Z.shape[1])
+        else:
+            self.mean_ = Z.mean(axis=0, dtype=np.float64) if len(Z) else np.zeros(Z.shape[1])
+            std = Z.std(axis=0, dtype=np.float64) if len(Z) else np.ones(Z.shape[1])
+            self.scale_ = np.where(std > 1e-12, 1.0 / np.where(std > 1e-12, std, 1.0), 0.0)
         self.scale_ *= self._group_factors(space, layout)
         self.train_ = np.empty(Z.shape, dtype=np.float32)
-        for lo in range(0, len(Z), _BLOCK):   # standardised block by block: no n x d float64 copy
-            self.train_[lo:lo + _BLOCK] = (Z[lo:lo + _BLOCK] - self.mean_) * self.scale_
+        for lo in range(0, len(Z), _BLOCK):   # block by block: no n x d float64 copy
+            self.train_[lo:lo + _BLOCK] = self._embed(Z[lo:lo + _BLOCK])
         self.train_sq_ = np.einsum("ij,ij->i", self.train_, self.train_, dtype=np.float64)
         # What a neighbour's instance makes of the region the action changes: its effect
         # (delta), or its resulting values there (target). 85-94 % of the relevant effect
@@ -254,6 +276,13 @@ class NeighborEffects(BaseEstimator):
         self.bounds_ = (lo, hi)
         return self
 
+    def _embed(self, Z: np.ndarray) -> np.ndarray:
+        """Entities on the distance's columns -> the vectors the Euclidean distance compares:
+        standardised, or (``obstacles``) how much closer than the cell's median return."""
+        if self.space == "obstacles":
+            return np.maximum(self.mean_ - Z, 0.0) * self.scale_
+        return (Z - self.mean_) * self.scale_
+
     def neighbors(self, X: np.ndarray, ids: np.ndarray | None, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``(indices, distances)`` (``B x k``) of each entity's nearest training instances
         (``X`` on :attr:`inputs_`), of its class ``ids`` when ``within_class`` (``ids`` None:
@@ -271,7 +300,7 @@ class NeighborEffects(BaseEstimator):
             cached = _TRAIN64[self] = (self.train_, self.train_.astype(np.float64))
         train = cached[1]
         for lo in range(0, len(X), _BLOCK):
-            z = (X[lo:lo + _BLOCK] - self.mean_) * self.scale_
+            z = self._embed(X[lo:lo + _BLOCK])
             d2 = (z * z).sum(axis=1)[:, None] - 2.0 * (z @ train.T) + self.train_sq_[None, :]
             np.maximum(d2, 0.0, out=d2)
             if within:

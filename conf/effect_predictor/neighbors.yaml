@@ -12,7 +12,10 @@ within_class: true
 weights: uniform
 # What "most similar" means: "entity" - the classifier's inputs (ReliefF's relevant entity
 # features); "effect" - the distances and sensor readings of the region the action changes
-# (its relevant effect features), i.e. where things are where the action acts.
+# (its relevant effect features), i.e. where things are where the action acts; "obstacles" -
+# how much closer than usual each cell's closest return is (metres), so that two views are
+# alike when things stand at the same places (e.g. for the turns only, through
+# learn.action_effect_predictors).
 space: entity
 # "delta": next entity = entity + the neighbours' effect (the thesis' form); "target": the
 # region the action changes takes the neighbours' resulting values (an entity really seen).

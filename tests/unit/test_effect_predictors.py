@@ -148,3 +148,28 @@ def test_the_null_class_predicts_no_change_at_all() -> None:
     np.testing.assert_allclose(got[1], [11.0, -11.0])
     keep = NeighborEffects(null_is_zero=False).fit(X, effects, labels, null_class=0)
     np.testing.assert_allclose(keep.predict(np.array([[1.2, 0.0]]), np.array([0])), [[1.0, -1.0]])
+
+
+def test_obstacle_space_finds_the_view_with_something_at_the_same_place_not_an_empty_one() -> None:
+    # A 1 x 4 strip of closest returns: the floor at 2, 2, 1, 1 m everywhere it is free.
+    lay = FeatureLayout([Block("scan.min", "scanner", (1, 4), 8.0), Block("crane.tension", "crane", (), 70.0)])
+    floor = np.array([2.0, 2.0, 1.0, 1.0])
+    views = np.array([floor, floor, floor, [0.5, 2.0, 1.0, 1.0], [2.0, 2.0, 1.0, 0.2]])
+    X = np.column_stack([views, np.zeros(5)])
+    effects = np.arange(5.0)[:, None]                   # each instance's effect is its row number
+    query = np.array([[0.7, 2.0, 1.0, 1.0, 0.0]])       # something in cell 0, a little farther off
+    rel_entity = np.array([2, 3, 4])                    # ReliefF left the cells beside the robot out
+
+    def nearest(space: str) -> int:
+        p = NeighborEffects(space=space, within_class=False)
+        inputs = p.input_features(rel_entity, np.arange(4), lay)
+        p.fit(X[:, inputs], effects, np.zeros(5, dtype=int), None,
+              relevant_entity=rel_entity, relevant_effect=np.arange(4), layout=lay)
+        assert p.inputs_.tolist() == ([0, 1, 2, 3] if space == "obstacles" else rel_entity.tolist())
+        return int(p.predict(query[:, p.inputs_], np.zeros(1, dtype=int))[0, 0])
+
+    assert nearest("obstacles") == 3       # every cell is read: 0.2 m apart in cell 0
+    assert nearest("entity") == 0          # the object's cell is not read: an empty view is as near as any
+    no_scan = FeatureLayout([Block("scan.mean", "scanner", (1, 4), 8.0)])
+    with pytest.raises(ConfigError, match="space=obstacles reads scan.min"):
+        NeighborEffects(space="obstacles").input_features(rel_entity[:2], np.arange(4), no_scan)
