@@ -91,7 +91,9 @@ class NeighborEffects(BaseEstimator):
     ``obstacles``: over every cell's closest return (``scan.min``), in metres, as *how much
     closer than usual* it is (the cell's training median minus the value, floored at 0), so
     that the floor and the empty background count for nothing and two views are alike when
-    things stand at the same places. Measured on the development set's approach scenes
+    things stand at the same places; and over the other sensors (encoders, crane),
+    standardised, since a box hanging from the magnet turns with the robot where one on the
+    floor does not. Measured on the development set's approach scenes
     whose witness starts with a turn (seed 0): of the turn's five nearest training
     instances, 33 % (entity), 48 % (effect) and 55 % (obstacles) had an object within 15 cm
     of the scene's; in the entity space an empty view was nearer than any such instance
@@ -177,8 +179,8 @@ class NeighborEffects(BaseEstimator):
             if OBSTACLE_KIND not in {b.kind for b in layout.blocks}:
                 raise ConfigError(f"effect_predictor neighbors: space=obstacles reads {OBSTACLE_KIND}, which the "
                                   f"feature layout does not have; use space=entity")
-            sl = layout.slice(OBSTACLE_KIND)
-            space = np.arange(sl.start, sl.stop)
+            sl = layout.slice(OBSTACLE_KIND)   # and the other sensors: a loaded crane turns its box along
+            space = np.union1d(np.arange(sl.start, sl.stop), np.flatnonzero(~layout.group_mask("scanner")))
         else:
             if layout is None:
                 raise ConfigError("effect_predictor neighbors: space=effect needs the feature layout")
@@ -245,13 +247,15 @@ class NeighborEffects(BaseEstimator):
         self.current_pos_ = np.searchsorted(self.inputs_, current)
         self.target_cols_ = np.flatnonzero(self._targets(np.asarray(relevant_effect, dtype=np.int64), layout))
         Z = X[:, self.space_pos_]
-        if self.space == "obstacles":   # the usual closest return of each cell, metres kept as they are
-            self.mean_ = np.median(Z, axis=0).astype(np.float64) if len(Z) else np.zeros(Z.shape[1])
-            self.scale_ = np.ones(Z.shape[1])
-        else:
-            self.mean_ = Z.mean(axis=0, dtype=np.float64) if len(Z) else np.zeros(Z.shape[1])
-            std = Z.std(axis=0, dtype=np.float64) if len(Z) else np.ones(Z.shape[1])
-            self.scale_ = np.where(std > 1e-12, 1.0 / np.where(std > 1e-12, std, 1.0), 0.0)
+        self.mean_ = Z.mean(axis=0, dtype=np.float64) if len(Z) else np.zeros(Z.shape[1])
+        std = Z.std(axis=0, dtype=np.float64) if len(Z) else np.ones(Z.shape[1])
+        self.scale_ = np.where(std > 1e-12, 1.0 / np.where(std > 1e-12, std, 1.0), 0.0)
+        # obstacles: the cells compared as "how much closer than the usual closest return", in metres
+        self.closer_ = layout.group_mask("scanner")[space] if self.space == "obstacles" \
+            else np.zeros(Z.shape[1], dtype=bool)
+        if len(Z) and self.closer_.any():
+            self.mean_[self.closer_] = np.median(Z[:, self.closer_], axis=0)
+        self.scale_[self.closer_] = 1.0
         self.scale_ *= self._group_factors(space, layout)
         self.train_ = np.empty(Z.shape, dtype=np.float32)
         for lo in range(0, len(Z), _BLOCK):   # block by block: no n x d float64 copy
@@ -279,9 +283,11 @@ class NeighborEffects(BaseEstimator):
     def _embed(self, Z: np.ndarray) -> np.ndarray:
         """Entities on the distance's columns -> the vectors the Euclidean distance compares:
         standardised, or (``obstacles``) how much closer than the cell's median return."""
-        if self.space == "obstacles":
-            return np.maximum(self.mean_ - Z, 0.0) * self.scale_
-        return (Z - self.mean_) * self.scale_
+        out = (Z - self.mean_) * self.scale_
+        closer = getattr(self, "closer_", None)
+        if closer is not None and closer.any():
+            out[:, closer] = np.maximum(self.mean_[closer] - Z[:, closer], 0.0) * self.scale_[closer]
+        return out
 
     def neighbors(self, X: np.ndarray, ids: np.ndarray | None, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``(indices, distances)`` (``B x k``) of each entity's nearest training instances

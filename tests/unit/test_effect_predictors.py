@@ -165,11 +165,13 @@ def test_obstacle_space_finds_the_view_with_something_at_the_same_place_not_an_e
         inputs = p.input_features(rel_entity, np.arange(4), lay)
         p.fit(X[:, inputs], effects, np.zeros(5, dtype=int), None,
               relevant_entity=rel_entity, relevant_effect=np.arange(4), layout=lay)
-        assert p.inputs_.tolist() == ([0, 1, 2, 3] if space == "obstacles" else rel_entity.tolist())
+        assert p.inputs_.tolist() == ([0, 1, 2, 3, 4] if space == "obstacles" else rel_entity.tolist())
         return int(p.predict(query[:, p.inputs_], np.zeros(1, dtype=int))[0, 0])
 
     assert nearest("obstacles") == 3       # every cell is read: 0.2 m apart in cell 0
     assert nearest("entity") == 0          # the object's cell is not read: an empty view is as near as any
+    X[3, 4] = 60.0                         # with a box hanging from the magnet it is another situation:
+    assert nearest("obstacles") == 0       # the rope's tension (standardised) is read too
     no_scan = FeatureLayout([Block("scan.mean", "scanner", (1, 4), 8.0)])
     with pytest.raises(ConfigError, match="space=obstacles reads scan.min"):
         NeighborEffects(space="obstacles").input_features(rel_entity[:2], np.arange(4), no_scan)
