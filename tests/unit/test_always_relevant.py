@@ -42,19 +42,16 @@ def test_the_named_groups_join_relieffs_features_for_every_action(data):
 
 
 def test_groups_given_per_action_join_only_those_actions_features(data):
-    layout, d = data
+    layout, _ = data
     plain, kept = _fit(data), _fit(data, always_relevant={"lift": ["crane"]})
-    lift = "lift"
-    crane = set(np.flatnonzero(layout.group_mask("crane")))
-    assert crane <= set(kept[lift].relevant_entity)
+    assert set(np.flatnonzero(layout.group_mask("crane"))) <= set(kept["lift"].relevant_entity)
     for action in plain.actions:
-        if action != lift:
+        if action != "lift":
             assert np.array_equal(kept[action].relevant_entity, plain[action].relevant_entity)
-    assert kept.report["settings"]["always_relevant"] == {lift: ["crane"]}
+    assert kept.report["settings"]["always_relevant"] == {"lift": ["crane"]}
 
 
 def test_an_action_s_own_effect_predictor_lays_its_keys_over_the_group_s(data):
-    layout, d = data
     first, others = "lift", ["drop", "move-forward", "turn-left", "turn-right"]
     own = _fit(data, always_relevant={first: ["crane"]},
                action_effect_predictors={first: {"group_weights": {"crane": 100}}})
