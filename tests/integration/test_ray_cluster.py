@@ -96,13 +96,19 @@ class Driver:
             self.proc.communicate()
 
 
+#: What Ray prints when its client server could not start a job's own server (not our failure).
+CLIENT_START_FAILURES = ("Starting Ray client server failed", "Initialization failure from server")
+
+
 def _client_job(root: Path, args: list[str], env: dict[str, str]) -> Driver:
     """A job joining through Ray Client, running once it wrote a first block; started again
     (up to four times in all) if the head's Ray Client server failed to start the job's own
     server process ("Starting Ray client server failed": its shim process exits at once, with
     empty logs), which Ray 2.61 does now and then on a loaded machine - twice in a row in one
     CI run of 2026-12-21, with CLI tests on the other core (logs in the cluster's
-    ray-logs/)."""
+    ray-logs/). The same start fails inside Ray's proxier too ("Initialization failure from
+    server": psutil met a zombie of that process while reading its command line, CI run of
+    2026-12-24)."""
     attempts = 4
     for attempt in range(attempts):
         job = Driver(root, args, env)
@@ -112,7 +118,7 @@ def _client_job(root: Path, args: list[str], env: dict[str, str]) -> Driver:
         if job.proc.poll() is None or attempt == attempts - 1:
             return job
         out, err = job.proc.communicate()
-        if "Starting Ray client server failed" not in err:
+        if not any(m in err for m in CLIENT_START_FAILURES):
             pytest.fail(f"the job ended before collecting:\n{out[-1500:]}\n{err[-1500:]}")
         time.sleep(2)  # the head frees the failed server's port first
     raise AssertionError("unreachable")
