@@ -95,9 +95,11 @@ class NeighborEffects(BaseEstimator):
     standardised, since a box hanging from the magnet turns with the robot where one on the
     floor does not. Measured on the development set's approach scenes
     whose witness starts with a turn (seed 0): of the turn's five nearest training
-    instances, 33 % (entity), 48 % (effect) and 55 % (obstacles) had an object within 15 cm
-    of the scene's; in the entity space an empty view was nearer than any such instance
-    (the ReliefF features of turn-right hardly cover the cells beside the robot).
+    instances, 33 % (entity), 48 % (effect) and 55 % (obstacles, scan cells alone) had an
+    object within 15 cm of the scene's; in the entity space an empty view was nearer than
+    any such instance (the ReliefF features of turn-right hardly cover the cells beside the
+    robot). But turns with a box on the crane then lose their plans (docs/science.md, "Why
+    turns miss a box beside the robot"): it is an option, off.
 
     ``mode``: ``delta`` adds the neighbours' effects to the entity (``next = e + effect``,
     the thesis' form); ``target`` predicts the neighbours' *resulting* values in the region
