@@ -154,8 +154,8 @@ def read_block(matrix: Any, rows: Any, cols: Any = None) -> np.ndarray:
     """``matrix[rows][:, cols]`` as a new array, reading only those cells: a
     :class:`FeatureMatrix` decompresses only the chunks they lie in, a numpy array or
     memmap copies only them. ``cols=None`` means every column."""
-    if isinstance(matrix, FeatureMatrix):
-        return matrix.block(rows, cols)
+    if isinstance(matrix, FeatureMatrix) or callable(getattr(matrix, "block", None)):
+        return matrix.block(rows, cols)   # a dataset's view, or a view over one (learn.mirror)
     rows = np.asarray(rows) if not isinstance(rows, slice) else rows
     if cols is None:
         return np.array(matrix[rows])

@@ -129,6 +129,7 @@ def effect_classes(model: AffordanceModel, action: str, *, classes: Sequence[int
         for r, k in enumerate(classes):
             ax = fig.add_subplot(grid[r, 0])
             members = m.rows[m.labels == k]
+            members = members[members < len(pos_all)]   # learn.mirror's instances have no scene
             pos = pos_all[members]
             box = np.ones(len(members), bool) if boxes is None else np.asarray(boxes)[members].astype(bool)
             ax.scatter(pos[box, 1], pos[box, 0], marker="s", s=12, facecolors="none", edgecolors="k")

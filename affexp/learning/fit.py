@@ -37,6 +37,7 @@ from affexp.learning import relevance, weighting
 from affexp.learning.components import build_classifier, build_clusterer, build_effect_predictor, describe
 from affexp.learning.effect_classes import effect_classes, null_mask
 from affexp.learning.evaluation import fit_or_constant, held_out_scores
+from affexp.learning.mirror import counting_mirrors, with_mirrors
 from affexp.learning.model import ActionModel, AffordanceModel
 from affexp.learning.prototypes import prototypes
 from affexp.learning.relieff import relieff_weights, subsample_per_class
@@ -210,6 +211,7 @@ def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.
     s = settings if isinstance(settings, LearnSettings) else LearnSettings.from_mapping(settings)
     actions = np.asarray(actions).astype(str)
     _check_inputs(entities, effects, actions, layout)
+    entities, effects, actions, mirrored = with_mirrors(entities, effects, actions, layout, s.mirror)
     timings: dict[str, float] = {step: 0.0 for step in STEPS}
     models: dict[str, ActionModel] = {}
     per_action: dict[str, Any] = {}
@@ -218,7 +220,7 @@ def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.
     unknown = sorted(s.named_actions() - set(order))
     if unknown:
         raise ConfigError(f"learn's per-action settings (action_classifiers, action_effect_predictors, "
-                          f"always_relevant) name action(s) {unknown} that the dataset does not have; "
+                          f"always_relevant, mirror) name action(s) {unknown} that the dataset does not have; "
                           f"its actions are {', '.join(order)}")
     for a, cfg in s.action_classifiers.items():
         build_classifier(cfg, 0)   # an unknown name or bad parameter fails before minutes of fitting
@@ -228,7 +230,7 @@ def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.
         for a in order:
             rows = np.flatnonzero(actions == a)
             models[a], per_action[a] = fit_action(entities, effects, rows, a, layout, clusterer=clusterer,
-                                                  classifier=classifier, settings=s, seed=seed, timings=timings,
+                                                  classifier=classifier, settings=counting_mirrors(s, rows, mirrored), seed=seed, timings=timings,
                                                   effect_predictor=effect_predictor)
             progress.update(1, f"{a}: {len(rows)} instances, {per_action[a]['n_classes']} effect classes")
     timings["total"] = time.perf_counter() - start

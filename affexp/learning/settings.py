@@ -7,7 +7,7 @@ minutes of fitting, naming the key to fix.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -44,6 +44,9 @@ class LearnSettings:
     action_classifiers: Mapping[str, Any] = field(default_factory=dict)
     always_relevant: tuple[str, ...] | Mapping[str, tuple[str, ...]] = ()
     action_effect_predictors: Mapping[str, Any] = field(default_factory=dict)
+    #: Learn from instances' left-right mirrors too (:mod:`affexp.learning.mirror`): false,
+    #: true (every action's instances) or the actions whose instances are mirrored.
+    mirror: bool | tuple[str, ...] = False
     relieff: ReliefSettings = field(default_factory=ReliefSettings)
     holdout: float = 0.25
     cv_folds: int = 0
@@ -112,6 +115,7 @@ class LearnSettings:
             always_relevant=({str(a): _groups(v) for a, v in always.items()} if isinstance(always, Mapping)
                              else _groups(always)),
             action_effect_predictors={str(a): (v if isinstance(v, str) else dict(v)) for a, v in predictors.items()},
+            mirror=_mirror(d.get("mirror")),
             relieff=ReliefSettings(**{k: int(v) for k, v in rel.items()}),
             holdout=float(d.get("holdout", 0.25)),
             cv_folds=int(d.get("cv_folds", 0)),
@@ -157,6 +161,7 @@ class LearnSettings:
         d["always_relevant"] = ({a: list(g) for a, g in self.always_relevant.items()}
                                 if isinstance(self.always_relevant, Mapping) else list(self.always_relevant))
         d["action_effect_predictors"] = dict(self.action_effect_predictors)
+        d["mirror"] = self.mirror if isinstance(self.mirror, bool) else list(self.mirror)
         return d
 
     def classifier_for(self, action: str, default: Mapping[str, Any] | str) -> Mapping[str, Any] | str:
@@ -183,7 +188,22 @@ class LearnSettings:
     def named_actions(self) -> set[str]:
         """The actions the per-action settings name (each must be one of the dataset's)."""
         always = set(self.always_relevant) if isinstance(self.always_relevant, Mapping) else set()
-        return set(self.action_classifiers) | set(self.action_effect_predictors) | always
+        mirror = set(self.mirror) if not isinstance(self.mirror, bool) else set()
+        return set(self.action_classifiers) | set(self.action_effect_predictors) | always | mirror
+
+
+def _mirror(value: Any) -> bool | tuple[str, ...]:
+    """``learn.mirror`` checked: a bool, or the names of the actions whose instances are mirrored."""
+    from affexp.learning.mirror import mirror_action
+
+    if value is None or isinstance(value, bool):
+        return bool(value)
+    if isinstance(value, str) or not isinstance(value, Sequence) or not all(isinstance(a, str) for a in value):
+        raise ConfigError(f"learn.mirror must be true, false or a list of actions whose instances are mirrored "
+                          f"(e.g. [turn-left, turn-right]), got {value!r}")
+    for a in value:
+        mirror_action(a)   # an action without a known mirror fails here, naming it
+    return tuple(value)
 
 
 def _is_groups(value: Any) -> bool:
