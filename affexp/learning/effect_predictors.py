@@ -101,17 +101,6 @@ class NeighborEffects(BaseEstimator):
     robot). But turns with a box on the crane then lose their plans (docs/science.md, "Why
     turns miss a box beside the robot"): it is an option, off.
 
-    ``closer_cap`` (``obstacles``): metres at which "how much closer" stops counting. A cell
-    looking past everything reads the scanner's range (8 m), so an object seen there is ~7 m
-    closer than usual, against at most ~1 m for one on the floor nearby; null: no cap.
-    ``load_share`` (``obstacles``): the cells a load on the crane fills are left out of the
-    distance of loaded entities - a hanging box turns along with the robot, and its own
-    cells (~7 m closer each, ~90 % of a loaded view's distance) would decide the neighbour
-    by the box's size instead of by what stands on the floor. A cell is the load's when at
-    least this share of the loaded training instances see it 5 cm or more closer than its
-    median; "loaded" is a rope tension above half the median tension of the instances that
-    carry something. Null: no cell left out.
-
     ``mode``: ``delta`` adds the neighbours' effects to the entity (``next = e + effect``,
     the thesis' form); ``target`` predicts the neighbours' *resulting* values in the region
     the action changes (``effect = neighbour before + neighbour effect - e`` there), so the
@@ -140,8 +129,7 @@ class NeighborEffects(BaseEstimator):
 
     def __init__(self, n_neighbors: int = 1, within_class: bool = True, weights: str = "uniform",
                  space: str = "entity", mode: str = "delta", target_groups: tuple[str, ...] | list[str] = (),
-                 null_is_zero: bool = True, group_weights: dict[str, float] | None = None,
-                 closer_cap: float | None = None, load_share: float | None = None):
+                 null_is_zero: bool = True, group_weights: dict[str, float] | None = None):
         self.n_neighbors = n_neighbors
         self.within_class = within_class
         self.weights = weights
@@ -150,8 +138,6 @@ class NeighborEffects(BaseEstimator):
         self.target_groups = target_groups
         self.null_is_zero = null_is_zero
         self.group_weights = group_weights
-        self.closer_cap = closer_cap
-        self.load_share = load_share
 
     def _check(self) -> None:
         if isinstance(self.n_neighbors, bool) or not isinstance(self.n_neighbors, int) or self.n_neighbors < 1:
@@ -170,12 +156,6 @@ class NeighborEffects(BaseEstimator):
                                                     and not isinstance(w, bool) and w >= 0 for g, w in weights.items()):
             raise ConfigError(f"effect_predictor neighbors: group_weights must map sensor groups to weights >= 0, "
                               f"got {self.group_weights!r}")
-        for name in ("closer_cap", "load_share"):
-            v = getattr(self, name)
-            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0
-                                  or (name == "load_share" and v > 1)):
-                raise ConfigError(f"effect_predictor neighbors: {name} must be null or a number > 0"
-                                  f"{' and <= 1' if name == 'load_share' else ''}, got {v!r}")
         if self.space not in SPACES:
             raise ConfigError(f"effect_predictor neighbors: space must be one of {', '.join(SPACES)}, got {self.space!r}")
         if self.mode not in MODES:
@@ -278,7 +258,6 @@ class NeighborEffects(BaseEstimator):
         if len(Z) and self.closer_.any():
             self.mean_[self.closer_] = np.median(Z[:, self.closer_], axis=0)
         self.scale_[self.closer_] = 1.0
-        self._fit_load(Z, space, layout)
         self.scale_ *= self._group_factors(space, layout)
         self.train_ = np.empty(Z.shape, dtype=np.float32)
         for lo in range(0, len(Z), _BLOCK):   # block by block: no n x d float64 copy
@@ -303,43 +282,13 @@ class NeighborEffects(BaseEstimator):
         self.bounds_ = (lo, hi)
         return self
 
-    def _fit_load(self, Z: np.ndarray, space: np.ndarray, layout: Any) -> None:
-        """``load_cols_`` (the crane's distance columns), ``load_threshold_`` (tension above
-        which an entity carries a load) and ``load_cells_`` (the distance columns its load
-        fills), for ``load_share``; no cell when it is null or nothing was ever carried."""
-        self.load_cells_ = np.zeros(Z.shape[1], dtype=bool)
-        self.load_cols_ = np.zeros(0, dtype=np.int64)
-        self.load_threshold_ = np.inf
-        if self.load_share is None or not self.closer_.any():
-            return
-        self.load_cols_ = np.flatnonzero(layout.group_mask("crane")[space])
-        if not self.load_cols_.size or not len(Z):
-            raise ConfigError("effect_predictor neighbors: load_share needs the crane's tension among the "
-                              "features (it tells a loaded crane); set load_share: null")
-        tension = Z[:, self.load_cols_].max(axis=1)
-        carrying = tension[tension > 1e-9]
-        if not carrying.size:
-            return
-        self.load_threshold_ = 0.5 * float(np.median(carrying))
-        loaded = Z[tension > self.load_threshold_][:, self.closer_]
-        share = (self.mean_[self.closer_] - loaded >= 0.05).mean(axis=0)
-        self.load_cells_[np.flatnonzero(self.closer_)[share >= self.load_share]] = True
-
     def _embed(self, Z: np.ndarray) -> np.ndarray:
         """Entities on the distance's columns -> the vectors the Euclidean distance compares:
-        standardised, or (``obstacles``) how much closer than the cell's median return
-        (capped at ``closer_cap``; a loaded entity's load cells at 0)."""
+        standardised, or (``obstacles``) how much closer than the cell's median return."""
         out = (Z - self.mean_) * self.scale_
         closer = getattr(self, "closer_", None)
         if closer is not None and closer.any():
-            gap = np.maximum(self.mean_[closer] - Z[:, closer], 0.0)
-            if getattr(self, "closer_cap", None) is not None:
-                np.minimum(gap, float(self.closer_cap), out=gap)
-            out[:, closer] = gap * self.scale_[closer]
-            cells = getattr(self, "load_cells_", None)
-            if cells is not None and cells.any():
-                loaded = Z[:, self.load_cols_].max(axis=1) > self.load_threshold_
-                out[np.ix_(loaded, cells)] = 0.0
+            out[:, closer] = np.maximum(self.mean_[closer] - Z[:, closer], 0.0) * self.scale_[closer]
         return out
 
     def neighbors(self, X: np.ndarray, ids: np.ndarray | None, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -61,6 +61,16 @@ always_relevant: null
 # and leaves the moves' and turns' neighbours alone. null: every action uses effect_predictor.
 action_effect_predictors: null
 
+# Not in the thesis: learn from relation instances' left-right mirrors too
+# (affexp/learning/mirror.py). The robot, its scanner and the physics are symmetric about
+# its heading, so "turn-left did this here" also says what turn-right does in the mirrored
+# scene: the mirror image of the scan (columns reversed, normals' longitude negated) and
+# the encoders' rotation negated. Each mirrored instance is learned by the mirror action
+# (turn-left <-> turn-right; move-forward, lift and drop are their own; sequences step by
+# step), without simulating anything. true: every action's instances; a list: only those
+# actions' (e.g. the turns); false: only what the robot did, as the thesis.
+mirror: false
+
 # 6.2.2: the effect prototype added to an entity to predict the next one: "mean" of the
 # class, or "medoid" (the member closest to the mean). The thesis found the mean too weak
 # (plans undershoot, 7.4.2) and the medoid prone to over-generalise (7.7).

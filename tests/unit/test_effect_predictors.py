@@ -175,33 +175,3 @@ def test_obstacle_space_finds_the_view_with_something_at_the_same_place_not_an_e
     no_scan = FeatureLayout([Block("scan.mean", "scanner", (1, 4), 8.0)])
     with pytest.raises(ConfigError, match="space=obstacles reads scan.min"):
         NeighborEffects(space="obstacles").input_features(rel_entity[:2], np.arange(4), no_scan)
-
-
-def test_a_loaded_view_is_matched_by_what_stands_on_the_floor_not_by_the_size_of_the_hanging_box() -> None:
-    # 1 x 4 strip: cells 0-1 look past everything (8 m) unless a box hangs from the magnet;
-    # cells 2-3 see the floor at 1 m, or an object standing there.
-    lay = FeatureLayout([Block("scan.min", "scanner", (1, 4), 8.0), Block("crane.tension", "crane", (), 70.0)])
-    X = np.array([[8.0, 8.0, 1.0, 1.0, 0.0],    # 0: empty crane, nothing on the floor
-                  [8.0, 8.0, 0.6, 1.0, 0.0],    # 1: empty crane, an object in cell 2
-                  [0.5, 0.5, 1.0, 1.0, 50.0],   # 2: a big box hangs (both cells), nothing on the floor
-                  [0.6, 8.0, 0.6, 1.0, 60.0],   # 3: a small box hangs (cell 0), an object in cell 2
-                  [0.5, 0.5, 1.0, 0.6, 55.0]])  # 4: a big box hangs, an object in cell 3
-    effects = np.arange(5.0)[:, None]
-    query = np.array([[0.5, 0.5, 0.6, 1.0, 58.0]])   # a big box hangs, an object in cell 2
-
-    def nearest(**options: object) -> int:
-        p = NeighborEffects(space="obstacles", within_class=False, **options)
-        p.fit(X, effects, np.zeros(5, dtype=int), None, relevant_entity=np.arange(5),
-              relevant_effect=np.arange(4), layout=lay)
-        return int(p.predict(query, np.zeros(1, dtype=int))[0, 0])
-
-    assert nearest() == 2                        # 7.5 m "closer" in both load cells: the box's size decides
-    assert nearest(load_share=0.5) == 3          # the load's cells left out: the object in cell 2 decides
-    assert nearest(closer_cap=0.3) == 3          # or capped: 0.3 m per load cell against 0.4 m on the floor
-    with pytest.raises(ConfigError, match="load_share must be null or a number > 0 and <= 1"):
-        nearest(load_share=1.5)
-    no_crane = FeatureLayout([Block("scan.min", "scanner", (1, 4), 8.0)])
-    with pytest.raises(ConfigError, match="load_share needs the crane's tension"):
-        NeighborEffects(space="obstacles", load_share=0.5).fit(
-            X[:, :4], effects, np.zeros(5, dtype=int), None, relevant_entity=np.arange(4),
-            relevant_effect=np.arange(4), layout=no_crane)
