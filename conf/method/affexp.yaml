@@ -35,6 +35,16 @@ learn:
   # set, seed 0: lift 54 -> 64 %, right decisions 70.8 -> 72.3 %, no new false plan.
   action_classifiers:
     lift: {name: knn, n_neighbors: 5, weights: distance}
+  # Every turn is also learned from the other turn's experience, mirrored (affexp/learning/
+  # mirror.py): the robot and its physics are symmetric about its heading, so a left turn
+  # seen in the mirror is a right turn in the mirrored scene. The turns and turn-then-move
+  # sequences learn from 2 000 instances instead of 1 000, for no simulation. Only the
+  # turns: mirroring every action too lost lift (its "lifted" class split, and lift's
+  # k-NN then voted "nothing happens" under the magnet; 116 of 200 witness plans agreed
+  # against 137 with the turns alone and 131 without). Measured with
+  # max_plans_checked=24 (below) on three seeds of both sets: docs/science.md, "Mirror
+  # images of the turns".
+  mirror: [turn-left, turn-right, turn-left+move-forward, turn-right+move-forward]
 collect:
   sampler:
     # Three sequence behaviours tried in every setting besides the five actions, learned and
@@ -74,11 +84,14 @@ execute:
 planner:
   min_agreement: 0.6
   rollouts: 5
-  # ... and at most 64 plans are checked in one search (affexp/planning/plan_check.py): a
-  # plan found after that many disagreeing ones is mostly luck. Development set, seed 0: the
-  # plans that reached their goal came after a median of 1 check (3 of 128 after more than
-  # 64), the plans on scenes without a plan after 10-600; see docs/science.md for the run.
-  max_plans_checked: 64
+  # ... and at most 24 plans are checked in one search (affexp/planning/plan_check.py): a
+  # plan found after that many disagreeing ones is mostly luck. Development set, seed 0
+  # (2026-12-15): the plans that reached their goal came after a median of 1 check, the
+  # plans on scenes without a plan after 10-600. 64 until 2026-12-24; with the mirrored
+  # turns, 24 keeps every goal's negatives with a plan at or below 5 % on the development
+  # set (3 seeds: approach 13 -> 3 %, stack 17 -> 5 %) for 3-5 points of approach and
+  # stack positives (docs/science.md, "Mirror images of the turns").
+  max_plans_checked: 24
   # A step that starts by undoing the turn before it (turn-left then turn-right, or
   # turn-right+move-forward) is skipped (affexp/planning/canonical.py): the plan without the
   # pair plans from the view really seen there, while through the pair the box the first

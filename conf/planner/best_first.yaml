@@ -40,7 +40,7 @@ rollouts: 5
 # The plan check's budget: the most plans checked in one search. Once that many plans that
 # reach the goal in prediction have all been turned down, the search ends with no plan (each
 # check is one more chance that a wrong plan agrees by luck, and replanning costs time with
-# it). null: no limit, checks go on to max_depth. method=affexp sets 64.
+# it). null: no limit, checks go on to max_depth. method=affexp sets 24.
 max_plans_checked: null
 # With sequence behaviours (collect.sampler.sequences): skip a step that, with the atomic
 # action before it, starts a learned sequence - the twin plan taking the sequence one step
