@@ -230,8 +230,8 @@ def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.
         for a in order:
             rows = np.flatnonzero(actions == a)
             models[a], per_action[a] = fit_action(entities, effects, rows, a, layout, clusterer=clusterer,
-                                                  classifier=classifier, settings=counting_mirrors(s, rows, mirrored), seed=seed, timings=timings,
-                                                  effect_predictor=effect_predictor)
+                                                  classifier=classifier, settings=counting_mirrors(s, rows, mirrored),
+                                                  seed=seed, timings=timings, effect_predictor=effect_predictor)
             progress.update(1, f"{a}: {len(rows)} instances, {per_action[a]['n_classes']} effect classes")
     timings["total"] = time.perf_counter() - start
     report = {"clusterer": describe("clusterer", clusterer), "classifier": describe("classifier", classifier),

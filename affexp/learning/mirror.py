@@ -2,10 +2,13 @@
 
 The robot and the physics are symmetric about the robot's heading (:mod:`affexp.features.mirror`),
 so "turn-left here did this" is as much a fact as "turn-right in the mirrored scene did the
-mirrored thing". Learning from both doubles the instances of every action for no simulation:
-each turn learns from the other turn's experience, and a scene whose object stands on the
-left is covered by every instance that had it on the right. The thesis has no such step
-(its robot learns only from what it did); ``learn.mirror: false`` keeps it so.
+mirrored thing". Learning from both doubles an action's instances for no simulation: each
+turn learns from the other turn's experience, and a scene whose object stands on the left
+is covered by every instance that had it on the right. ``learn.mirror`` names the actions
+whose instances are mirrored (true: all). ``method=affexp`` mirrors the turns and the
+turn-then-move sequences only: with lift mirrored too, its classes and ReliefF features
+changed and boxes right under the magnet lost their "lifted" neighbours (docs/science.md).
+The thesis has no such step (its robot learns only from what it did); ``false`` keeps it so.
 
 The mirrored instances are not stored: :class:`MirroredRows` puts them after the dataset's
 rows (row ``N + i`` is the mirror of dataset row ``source[i]``) and reads them from the
@@ -84,14 +87,6 @@ class MirroredRows:
             out[~real] = read_block(self.base, self.source[rows[~real] - self.n_base], self.perm[cols]) * self.sign[cols]
         return out
 
-    def __getitem__(self, key: Any) -> np.ndarray:
-        if isinstance(key, tuple):
-            rows, cols = key
-            if isinstance(rows, np.ndarray) and rows.ndim == 2:   # np.ix_(rows, cols)
-                return self.block(rows.ravel(), np.asarray(cols).ravel())
-            return self.block(rows, np.arange(self.shape[1])[cols] if isinstance(cols, slice) else cols)
-        return self.block(key)
-
 
 def with_mirrors(entities: Any, effects: Any, actions: np.ndarray, layout: FeatureLayout,
                  setting: bool | Sequence[str]) -> tuple[Any, Any, np.ndarray, np.ndarray]:
@@ -105,9 +100,9 @@ def with_mirrors(entities: Any, effects: Any, actions: np.ndarray, layout: Featu
     perm, sign = mirror_map(layout)
     names = {a: mirror_action(a) for a in chosen}
     source = np.flatnonzero(np.isin(actions, chosen)).astype(np.int64)
-    extra = np.array([names[a] for a in actions[source]], dtype=actions.dtype if len(source) else str)
+    extra = [names[a] for a in actions[source]]   # as objects first: "turn-right" outgrows a "<U9" array
     return (MirroredRows(entities, source, perm, sign), MirroredRows(effects, source, perm, sign),
-            np.concatenate([actions, extra.astype(str)]),
+            np.array([*actions.tolist(), *extra], dtype=str),
             np.concatenate([np.zeros(len(actions), dtype=bool), np.ones(len(source), dtype=bool)]))
 
 

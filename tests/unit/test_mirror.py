@@ -124,3 +124,11 @@ def test_mirrors_do_not_count_as_experiences_in_the_class_size_settings() -> Non
     np.testing.assert_allclose(read_block(effects, rows[mirrored[rows]][:3]),
                                mirror(d["effects"][rows[~mirrored[rows]][:3]], layout))
     assert counting_mirrors(settings, rows[~mirrored[rows]], mirrored) is settings
+
+
+def test_a_mirrored_name_longer_than_every_name_in_the_dataset_is_kept_whole() -> None:
+    layout = FeatureLayout([Block("encoder.rotation", "encoders", (), 1.0)])
+    x = np.array([[0.5], [0.1]], dtype=np.float32)
+    entities, _, actions, mirrored = with_mirrors(x, x, np.array(["turn-left", "lift"]), layout, ["turn-left"])
+    assert actions.tolist() == ["turn-left", "lift", "turn-right"] and mirrored.tolist() == [False, False, True]
+    np.testing.assert_allclose(read_block(entities, [2, 0]), [[-0.5], [0.5]])
