@@ -220,7 +220,7 @@ def fit_affordance_model(entities: np.ndarray, effects: np.ndarray, actions: np.
     unknown = sorted(s.named_actions() - set(order))
     if unknown:
         raise ConfigError(f"learn's per-action settings (action_classifiers, action_effect_predictors, "
-                          f"always_relevant, mirror) name action(s) {unknown} that the dataset does not have; "
+                          f"always_relevant) name action(s) {unknown} that the dataset does not have; "
                           f"its actions are {', '.join(order)}")
     for a, cfg in s.action_classifiers.items():
         build_classifier(cfg, 0)   # an unknown name or bad parameter fails before minutes of fitting

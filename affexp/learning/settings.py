@@ -188,8 +188,9 @@ class LearnSettings:
     def named_actions(self) -> set[str]:
         """The actions the per-action settings name (each must be one of the dataset's)."""
         always = set(self.always_relevant) if isinstance(self.always_relevant, Mapping) else set()
-        mirror = set(self.mirror) if not isinstance(self.mirror, bool) else set()
-        return set(self.action_classifiers) | set(self.action_effect_predictors) | always | mirror
+        # not learn.mirror's actions: those the dataset lacks are skipped (method=affexp names the
+        # turn-then-move sequences, which a collection without sequence behaviours has not)
+        return set(self.action_classifiers) | set(self.action_effect_predictors) | always
 
 
 def _mirror(value: Any) -> bool | tuple[str, ...]:

@@ -132,3 +132,6 @@ def test_a_mirrored_name_longer_than_every_name_in_the_dataset_is_kept_whole() -
     entities, _, actions, mirrored = with_mirrors(x, x, np.array(["turn-left", "lift"]), layout, ["turn-left"])
     assert actions.tolist() == ["turn-left", "lift", "turn-right"] and mirrored.tolist() == [False, False, True]
     np.testing.assert_allclose(read_block(entities, [2, 0]), [[-0.5], [0.5]])
+    # a listed action the dataset lacks (a collection without sequence behaviours) is skipped
+    _, _, actions, mirrored = with_mirrors(x, x, np.array(["lift", "lift"]), layout, ["turn-left+move-forward"])
+    assert actions.tolist() == ["lift", "lift"] and not mirrored.any()
