@@ -41,9 +41,9 @@ learn:
   # sequences learn from 2 000 instances instead of 1 000, for no simulation. Only the
   # turns: mirroring every action too lost lift (its "lifted" class split, and lift's
   # k-NN then voted "nothing happens" under the magnet; 116 of 200 witness plans agreed
-  # against 137 with the turns alone and 131 without). Measured with
-  # max_plans_checked=24 (below) on three seeds of both sets: docs/science.md, "Mirror
-  # images of the turns".
+  # against 137 with the turns alone and 131 without). With max_plans_checked=24
+  # (below), development set, 3 seeds: success 71.7 -> 75.7 % (every goal up), right
+  # decisions 75.6 -> 79.7 % (docs/science.md, "Why turns learned from half the experience").
   mirror: [turn-left, turn-right, turn-left+move-forward, turn-right+move-forward]
 collect:
   sampler:
@@ -87,10 +87,11 @@ planner:
   # ... and at most 24 plans are checked in one search (affexp/planning/plan_check.py): a
   # plan found after that many disagreeing ones is mostly luck. Development set, seed 0
   # (2026-12-15): the plans that reached their goal came after a median of 1 check, the
-  # plans on scenes without a plan after 10-600. 64 until 2026-12-24; with the mirrored
-  # turns, 24 keeps every goal's negatives with a plan at or below 5 % on the development
-  # set (3 seeds: approach 13 -> 3 %, stack 17 -> 5 %) for 3-5 points of approach and
-  # stack positives (docs/science.md, "Mirror images of the turns").
+  # plans on scenes without a plan after 10-600. 64 until 2026-12-24: with the mirrored
+  # turns (above) and 64 checks, 13 % of the approach negatives got a plan; with 24, 8 %
+  # (default before: 7 %), and lift / stack 0 / 12 % (8 / 18 %), keeping the mirror's
+  # gains (development set, 3 seeds: right decisions 75.6 -> 79.7 %; docs/science.md,
+  # "Why turns learned from half the experience").
   max_plans_checked: 24
   # A step that starts by undoing the turn before it (turn-left then turn-right, or
   # turn-right+move-forward) is skipped (affexp/planning/canonical.py): the plan without the
