@@ -69,5 +69,9 @@ def test_collected_sequences_are_learned_as_actions(tmp_path):
     assert free.sum() >= 8 and np.all(two[free] > one[free])             # ... and the sequence drove on,
     assert np.isclose(two[free], 0.8, atol=0.01).mean() >= 0.6           # mostly both moves' worth
     model = learned_model(cfg, tmp_path)               # the same dataset, found in the cache
-    assert model.actions == (*ACTIONS, FF, "turn-left+move-forward")
+    # method=affexp mirrors the turns (learn.mirror): the right turn's sequence, never tried,
+    # is learned from the left one's 16 instances seen in the mirror
+    assert model.actions == (*ACTIONS, FF, "turn-left+move-forward", "turn-right+move-forward")
     assert model.report["actions"][FF]["instances"] == 16
+    assert model.report["actions"]["turn-right+move-forward"]["instances"] == 16
+    assert model.report["actions"]["turn-left+move-forward"]["instances"] == 16   # no right one to mirror into it
