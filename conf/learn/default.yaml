@@ -68,7 +68,8 @@ action_effect_predictors: null
 # the encoders' rotation negated. Each mirrored instance is learned by the mirror action
 # (turn-left <-> turn-right; move-forward, lift and drop are their own; sequences step by
 # step), without simulating anything. true: every action's instances; a list: only those
-# actions' (e.g. the turns); false: only what the robot did, as the thesis.
+# actions' (e.g. the turns; listed actions the dataset lacks are skipped); false: only what
+# the robot did, as the thesis.
 mirror: false
 
 # 6.2.2: the effect prototype added to an entity to predict the next one: "mean" of the
