@@ -9,20 +9,11 @@ import pytest
 
 from affexp import registry
 from affexp.features.mirror import mirror
-from affexp.types import Scene
+from affexp.testing.mirror import mirrored_scene, perceive
 
 from execute_support import compose_cfg
 
 pytestmark = pytest.mark.dart
-
-
-def scene(side: float, load: bool) -> Scene:
-    return Scene.from_dict({
-        "objects": [{"shape": "box", "size": [0.15, 0.2, 0.12], "position": [0.55, 0.25 * side], "yaw": 0.3 * side,
-                     "mass": 5.0},
-                    {"shape": "sphere", "size": [0.12], "position": [0.9, -0.5 * side], "yaw": 0.0, "mass": 0.5}],
-        "crane_load": {"shape": "box", "size": [0.12, 0.16, 0.1], "position": [0, 0], "yaw": 0, "mass": 5.0}
-        if load else None})
 
 
 @pytest.mark.parametrize("load", [False, True])
@@ -33,13 +24,9 @@ def test_the_dart_worlds_mirror_is_the_mirrored_scene(load: bool) -> None:
     ext.fit(None)
     lay = ext.layout_
 
-    def perceive(side: float, action: str) -> tuple[np.ndarray, np.ndarray]:
-        sim.reset(scene(side, load), seed=3)
-        before = np.asarray(ext.transform([sim.observe()])[0], dtype=np.float64)
-        sim.act(action)
-        return before, np.asarray(ext.transform([sim.observe()])[0], dtype=np.float64) - before
-
-    (left, left_turn), (right, right_turn) = perceive(1, "turn-left"), perceive(-1, "turn-right")
+    left, right = (perceive(sim, ext, mirrored_scene(side, load), seed=3) for side in (1, -1))
+    left_turn = perceive(sim, ext, mirrored_scene(1, load), "turn-left", seed=3)
+    right_turn = perceive(sim, ext, mirrored_scene(-1, load), "turn-right", seed=3)
     for a, b in ((mirror(left, lay), right), (mirror(left_turn, lay), right_turn)):
         for kind in ("scan.min", "scan.max", "scan.mean"):
             sl = lay.slice(kind)

@@ -47,7 +47,7 @@ def test_without_overrides_every_action_uses_the_group_classifier(data):
 
 
 @pytest.mark.parametrize("bad, message", [
-    ({"fly": "knn"}, "always_relevant) name action(s) ['fly'] that the dataset does not have"),
+    ({"fly": "knn"}, "action_classifiers, action_effect_predictors, always_relevant) name action(s) ['fly'] that the dataset does not have"),
     ({"lift": "kneighbours"}, "unknown classifier 'kneighbours'; available: .*knn"),
 ])
 def test_unknown_actions_and_classifier_names_fail_before_fitting(data, bad, message):

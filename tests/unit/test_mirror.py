@@ -14,32 +14,13 @@ from affexp.learning.mirror import counting_mirrors, mirror_action, with_mirrors
 from affexp.learning.settings import LearnSettings
 from affexp.simulators.kinematic import KinematicSimulator
 from affexp.testing.learning import fit_synthetic, synthetic_relations, thesis_layout
-from affexp.types import Scene
-
-
-def scene(side: float, load: bool = False) -> Scene:
-    """A box ahead on the left (side=1) or, mirrored, on the right (side=-1), a sphere on the other side."""
-    return Scene.from_dict({
-        "objects": [{"shape": "box", "size": [0.15, 0.2, 0.12], "position": [0.55, 0.25 * side], "yaw": 0.3 * side,
-                     "mass": 5.0},
-                    {"shape": "sphere", "size": [0.12], "position": [0.9, -0.5 * side], "yaw": 0.0, "mass": 0.5}],
-        "crane_load": {"shape": "box", "size": [0.12, 0.16, 0.1], "position": [0, 0], "yaw": 0, "mass": 5.0}
-        if load else None})
-
-
-def perceive(sim, ext, sc: Scene, action: str | None = None) -> np.ndarray:
-    sim.reset(sc, seed=0)
-    before = np.asarray(ext.transform([sim.observe()])[0], dtype=np.float64)
-    if action is None:
-        return before
-    sim.act(action)
-    return np.asarray(ext.transform([sim.observe()])[0], dtype=np.float64) - before
+from affexp.testing.mirror import mirrored_scene, perceive
 
 
 @pytest.mark.parametrize("load", [False, True])
 def test_the_mirror_of_a_view_is_the_view_of_the_mirrored_scene(load: bool) -> None:
     sim, ext = KinematicSimulator(scanner={"noise_sigma": 0.0}), RangeGridExtractor().fit(None)
-    left, right = perceive(sim, ext, scene(1, load)), perceive(sim, ext, scene(-1, load))
+    left, right = perceive(sim, ext, mirrored_scene(1, load)), perceive(sim, ext, mirrored_scene(-1, load))
     lay = ext.layout_
     mirrored = mirror(left, lay)
     for kind in ("scan.min", "scan.max", "scan.mean"):
@@ -55,8 +36,8 @@ def test_the_mirror_of_a_view_is_the_view_of_the_mirrored_scene(load: bool) -> N
 def test_the_mirror_of_turning_left_is_turning_right_in_the_mirrored_scene() -> None:
     sim, ext = KinematicSimulator(scanner={"noise_sigma": 0.0}), RangeGridExtractor().fit(None)
     lay = ext.layout_
-    left_turn = mirror(perceive(sim, ext, scene(1), "turn-left"), lay)
-    right_turn = perceive(sim, ext, scene(-1), "turn-right")
+    left_turn = mirror(perceive(sim, ext, mirrored_scene(1), "turn-left"), lay)
+    right_turn = perceive(sim, ext, mirrored_scene(-1), "turn-right")
     rotation = lay.index("encoder.rotation")
     assert right_turn[rotation] < -0.7 and left_turn[rotation] == pytest.approx(right_turn[rotation], abs=1e-3)
     sl = lay.slice("scan.min")
