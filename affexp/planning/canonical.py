@@ -29,8 +29,9 @@ preferred: approach 58 -> 52 %).
 
 With ``skip_reversals`` the search skips a step that starts by undoing the atomic step
 before it: two atomic actions whose mean effects on the encoders cancel, as the robot
-learned them (``turn-left`` then ``turn-right``, or ``turn-right+move-forward``). The robot
-is then back where it was, and the twin plan without the pair plans from the entity it
+learned them (``turn-left`` then ``turn-right``, or ``turn-right+move-forward``). A
+sequence step counts by its last atomic action (``turn-left+turn-left`` then
+``turn-right``: the twin is ``turn-left``). The robot is then back where it was, and the twin plan without the pair plans from the entity it
 really sees there; through the pair, the plan is predicted from a predicted view in which
 whatever left the scanner's field of view with the first turn is gone. On the development
 set this was how plans drove into the box ahead (``turn-left turn-right+move-forward
@@ -89,7 +90,9 @@ def redundant_steps(actions: Sequence[str], sequences: bool | Collection[str] = 
     """``(A + 1, A)`` bools: ``[p, a]`` is true when a step ``actions[a]`` after a step
     ``actions[p]`` has a twin plan that predicts better - with ``sequences`` (True: every
     sequence behaviour, or a list of them), one that takes a sequence behaviour one step
-    earlier; with ``undo`` (pairs from :func:`reversals`), the plan without the pair. The
+    earlier (only after an atomic step); with ``undo`` (pairs from :func:`reversals`), the
+    plan without the pair, the last atomic action of ``actions[p]`` against the first of
+    ``actions[a]`` (the twin is always plannable in atomic actions). The
     last row is the start node (nothing before it). None when nothing is skipped."""
     names = [str(a) for a in actions]
     learned = preferred_sequences(names, sequences)
@@ -97,11 +100,13 @@ def redundant_steps(actions: Sequence[str], sequences: bool | Collection[str] = 
         return None
     out = np.zeros((len(names) + 1, len(names)), dtype=bool)
     for p, before in enumerate(names):
-        if not _atomic(before):
+        if is_macro(before):
             continue
+        last = parse_behaviour(before)[-1]
         for a, step in enumerate(names):
             if is_macro(step):
                 continue
             first = parse_behaviour(step)[0]
-            out[p, a] = f"{before}{SEPARATOR}{first}" in learned or (before, first) in undo
+            joins = _atomic(before) and f"{before}{SEPARATOR}{first}" in learned
+            out[p, a] = joins or (last, first) in undo
     return out if out.any() else None

@@ -151,3 +151,46 @@ def test_turning_back_is_not_a_way_past_the_box() -> None:
     # the pairs come from what the model says the actions usually do
     assert reversals(ForgetfulPredictor(), LAYOUT, 0.02) == {("turn-left", "turn-right"), ("turn-right", "turn-left")}
     assert reversals(MovesPredictor(), LAYOUT, 0.02) == frozenset()        # no mean_effect: nothing skipped
+
+
+class ForgetfulTurnsPredictor(ForgetfulPredictor):
+    """ForgetfulPredictor with the two 90-degree turns learned as sequences: their effect is
+    their two turns', one after the other."""
+
+    actions = ForgetfulPredictor.actions + ("turn-left+turn-left", "turn-right+turn-right")
+
+    def predict_action(self, action, entities):
+        e = np.atleast_2d(entities).astype(np.float64)
+        total = np.zeros(e.shape)
+        for part in action.split("+"):
+            _, effect = super().predict_action(part, e)
+            e, total = e + effect, total + effect
+        return np.zeros(len(e), dtype=np.int64), total
+
+
+def test_a_sequence_that_ends_in_a_turn_is_not_undone_by_the_next_step() -> None:
+    """"turn-left+turn-left turn-right" is "turn-left" predicted through a view that lost the
+    box: skipped like "turn-left turn-right", by the sequence's last atomic action."""
+    goal = Goal.from_config({"name": "advance", "effect": [
+        {"feature": "encoder.translation", "target": 0.4, "tolerance": 0.05},
+        {"feature": "encoder.rotation", "target": 0.0, "tolerance": 0.1}]}, LAYOUT)
+    start = np.zeros(LAYOUT.n_features)
+    start[ForgetfulPredictor.AHEAD] = 0.5
+    cancel = {("turn-left", "turn-right"), ("turn-right", "turn-left")}
+
+    def listed(**params):
+        # merge_states off: a pair that turns back reaches the start's state, which would be
+        # merged away and not listed
+        plan = registry.build("planner", {"name": "bfs", "mode": "all", "max_depth": 3, "merge_states": False,
+                                          **params}).plan(ForgetfulTurnsPredictor(), start, goal)
+        return [tuple(p["actions"]) for p in plan.stats["plans"]]
+
+    def undone(plan):
+        return any((a.split("+")[-1], b.split("+")[0]) in cancel for a, b in zip(plan, plan[1:]))
+
+    every, kept = listed(), listed(skip_reversals=True)
+    assert ("turn-left+turn-left", "turn-right+turn-right", "move-forward") in every
+    assert ("turn-right+turn-right", "turn-left+turn-left", "move-forward") in every
+    assert kept and not any(undone(p) for p in kept)
+    assert set(kept) == {p for p in every if not undone(p)}
+    assert ("turn-left", "move-forward", "turn-right") in kept
