@@ -35,6 +35,20 @@ learn:
   # set, seed 0: lift 54 -> 64 %, right decisions 70.8 -> 72.3 %, no new false plan.
   action_classifiers:
     lift: {name: knn, n_neighbors: 5, weights: distance}
+  # Lift and drop always see the rope's tension and the encoders among their relevant entity
+  # features (besides ReliefF's top 1 500), and their neighbours weigh the tension 100 times
+  # (the plan check's replays too): whether a box already hangs decides what lift and drop
+  # do, and ReliefF keeps the tension for some datasets and not others. Without it, lift's
+  # k-NN called 14 of 23 boxes right under the magnet "nothing happens" on two of three
+  # seeds of a collection with two more sequences (9 -> 23 of 23 with it, offline), and on
+  # the turn-clearance data's seed 1 lift fell to 24 % (60 % with it). On the default's data
+  # (24 checks, 3 seeds): right decisions 79.7 -> 80.4 % development, 74.4 -> 75.0 % held-out,
+  # every seed up on both sets, lift +3 / +2 points, no negatives' plans up
+  # (docs/science.md, "The crane for lift and drop, again").
+  always_relevant: {lift: [encoders, crane], drop: [encoders, crane]}
+  action_effect_predictors:
+    lift: {group_weights: {crane: 100}}
+    drop: {group_weights: {crane: 100}}
   # Every turn is also learned from the other turn's experience, mirrored (affexp/learning/
   # mirror.py): the robot and its physics are symmetric about its heading, so a left turn
   # seen in the mirror is a right turn in the mirrored scene. The turns and turn-then-move

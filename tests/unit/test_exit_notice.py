@@ -55,7 +55,12 @@ def test_a_process_that_leaves_the_block_says_nothing_more(how: str) -> None:
     assert job.stdout is not None and job.stdout.readline() == "in the block\n"
     if how == "ctrl-c":  # as a terminal sends it: to the whole foreground process group
         os.killpg(job.pid, signal.SIGINT)
-    out, err = job.communicate(timeout=30)
+    job.wait(timeout=30)
+    # read() through the same buffered pipe as readline(): communicate() reads the raw pipe
+    # and would miss a second line that readline() had already buffered (a busy machine
+    # runs both prints before the first is read); read() returns at EOF, once the watcher
+    # too has closed its copy of the pipe
+    out, err = job.stdout.read(), job.stderr.read()
     assert LINE not in err
     if how == "normal":
         assert (out, err, job.returncode) == ("left the block\n", "", 0)
