@@ -34,10 +34,10 @@ sequence step counts by its last atomic action (``turn-left+turn-left`` then
 ``turn-right``: the twin is ``turn-left``). The robot is then back where it was, and the
 twin plan without the pair plans from the entity it really sees there; through the pair,
 the plan is predicted from a predicted view in which whatever left the scanner's field of
-view with the first turn is gone. On the development
-set this was how plans drove into the box ahead (``turn-left turn-right+move-forward
-move-forward+move-forward``: 4 of the 12 advance plans that missed, 12 of 14 with
-``prefer_sequences``) and dropped loads onto spheres (``turn-left turn-right drop``).
+view with the first turn is gone. On the development set this was how plans drove into
+the box ahead (``turn-left turn-right+move-forward move-forward+move-forward``: 4 of the 12
+advance plans that missed, 12 of 14 with ``prefer_sequences``) and dropped loads onto
+spheres (``turn-left turn-right drop``).
 """
 
 from __future__ import annotations

@@ -4,10 +4,9 @@ in the mirrored scene, and the mirror of a left turn's effect is a right turn's 
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
+from affexp.protocols import FeatureExtractor, Simulator
 from affexp.types import Scene
 
 
@@ -22,7 +21,7 @@ def mirrored_scene(side: float, load: bool = False) -> Scene:
         if load else None})
 
 
-def perceive(sim: Any, extractor: Any, scene: Scene, action: str | None = None, seed: int = 0) -> np.ndarray:
+def perceive(sim: Simulator, extractor: FeatureExtractor, scene: Scene, action: str | None = None, seed: int = 0) -> np.ndarray:
     """The features of ``scene`` at reset, or (``action`` given) the effect of that action there."""
     sim.reset(scene, seed=seed)
     before = np.asarray(extractor.transform([sim.observe()])[0], dtype=np.float64)

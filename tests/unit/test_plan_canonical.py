@@ -121,32 +121,43 @@ class ForgetfulPredictor:
         return out
 
 
+#: One move's worth of advance, heading kept: with a box ahead, only a detour reaches it.
+ONE_MOVE = {"name": "advance", "effect": [
+    {"feature": "encoder.translation", "target": 0.4, "tolerance": 0.05},
+    {"feature": "encoder.rotation", "target": 0.0, "tolerance": 0.1}]}
+CANCEL = {("turn-left", "turn-right"), ("turn-right", "turn-left")}
+
+
+def box_ahead() -> np.ndarray:
+    start = np.zeros(LAYOUT.n_features)
+    start[ForgetfulPredictor.AHEAD] = 0.5
+    return start
+
+
+def every_plan(predictor, **params):
+    """The best plan and every plan of up to three steps (bfs, mode all) from :func:`box_ahead`."""
+    plan = registry.build("planner", {"name": "bfs", "mode": "all", "max_depth": 3, **params}).plan(
+        predictor, box_ahead(), Goal.from_config(ONE_MOVE, LAYOUT))
+    return plan, [tuple(p["actions"]) for p in plan.stats["plans"]]
+
+
+def undone(plan) -> bool:
+    """A step starts by undoing the last atomic turn of the step before it."""
+    return any((a.split("+")[-1], b.split("+")[0]) in CANCEL for a, b in zip(plan, plan[1:]))
+
+
 def test_turning_back_is_not_a_way_past_the_box() -> None:
     """Every plan of three steps (bfs, mode all): without skip_reversals "turn, turn back,
     forward" is among them, predicted to pass the box it drives into; with it none of the
     plans holds a turn undone by the next step, and the detour is still found."""
-    goal = Goal.from_config({"name": "advance", "effect": [
-        {"feature": "encoder.translation", "target": 0.4, "tolerance": 0.05},
-        {"feature": "encoder.rotation", "target": 0.0, "tolerance": 0.1}]}, LAYOUT)
-    start = np.zeros(LAYOUT.n_features)
-    start[ForgetfulPredictor.AHEAD] = 0.5
-    turns = {("turn-left", "turn-right"), ("turn-right", "turn-left")}
-
-    def listed(**params):
-        plan = registry.build("planner", {"name": "bfs", "mode": "all", "max_depth": 3, **params}).plan(
-            ForgetfulPredictor(), start, goal)
-        return plan, [tuple(p["actions"]) for p in plan.stats["plans"]]
-
-    def undone(plan):
-        return any(pair in turns for pair in zip(plan, plan[1:]))
-
-    plain, every = listed()
+    plain, every = every_plan(ForgetfulPredictor())
     assert ("turn-left", "turn-right", "move-forward") in every
-    skipping, kept = listed(skip_reversals=True)
+    skipping, kept = every_plan(ForgetfulPredictor(), skip_reversals=True)
     assert kept and not any(undone(p) for p in kept)
     assert set(kept) == {p for p in every if not undone(p)}
     assert skipping.actions == plain.actions == ["turn-left", "move-forward", "turn-right"]
-    best = registry.build("planner", {"name": "best_first", "skip_reversals": True}).plan(ForgetfulPredictor(), start, goal)
+    best = registry.build("planner", {"name": "best_first", "skip_reversals": True}).plan(
+        ForgetfulPredictor(), box_ahead(), Goal.from_config(ONE_MOVE, LAYOUT))
     assert best.actions == ["turn-left", "move-forward", "turn-right"]
     # the pairs come from what the model says the actions usually do
     assert reversals(ForgetfulPredictor(), LAYOUT, 0.02) == {("turn-left", "turn-right"), ("turn-right", "turn-left")}
@@ -171,24 +182,10 @@ class ForgetfulTurnsPredictor(ForgetfulPredictor):
 def test_a_sequence_that_ends_in_a_turn_is_not_undone_by_the_next_step() -> None:
     """"turn-left+turn-left turn-right" is "turn-left" predicted through a view that lost the
     box: skipped like "turn-left turn-right", by the sequence's last atomic action."""
-    goal = Goal.from_config({"name": "advance", "effect": [
-        {"feature": "encoder.translation", "target": 0.4, "tolerance": 0.05},
-        {"feature": "encoder.rotation", "target": 0.0, "tolerance": 0.1}]}, LAYOUT)
-    start = np.zeros(LAYOUT.n_features)
-    start[ForgetfulPredictor.AHEAD] = 0.5
-    cancel = {("turn-left", "turn-right"), ("turn-right", "turn-left")}
-
-    def listed(**params):
-        # merge_states off: a pair that turns back reaches the start's state, which would be
-        # merged away and not listed
-        plan = registry.build("planner", {"name": "bfs", "mode": "all", "max_depth": 3, "merge_states": False,
-                                          **params}).plan(ForgetfulTurnsPredictor(), start, goal)
-        return [tuple(p["actions"]) for p in plan.stats["plans"]]
-
-    def undone(plan):
-        return any((a.split("+")[-1], b.split("+")[0]) in cancel for a, b in zip(plan, plan[1:]))
-
-    every, kept = listed(), listed(skip_reversals=True)
+    # merge_states off: a pair that turns back reaches the start's state, which would be
+    # merged away and not listed
+    _, every = every_plan(ForgetfulTurnsPredictor(), merge_states=False)
+    _, kept = every_plan(ForgetfulTurnsPredictor(), merge_states=False, skip_reversals=True)
     assert ("turn-left+turn-left", "turn-right+turn-right", "move-forward") in every
     assert ("turn-right+turn-right", "turn-left+turn-left", "move-forward") in every
     assert kept and not any(undone(p) for p in kept)
