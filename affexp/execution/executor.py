@@ -15,7 +15,7 @@ Physics instability stops the execution at once (it is never a normal outcome).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -94,13 +94,17 @@ class Executor:
         return np.asarray(self.extractor.transform([self.simulator.observe()])[0])
 
     def run(self, plan: Plan, start_entity: np.ndarray, start: GroundTruth, *, scenario: int = 0,
-            replanner: Replanner | None = None, goal: Any = None) -> ExecutionResult:
+            replanner: Replanner | None = None, goal: Any = None,
+            done: Sequence[StepRecord] = ()) -> ExecutionResult:
         """Execute ``plan`` from the current simulator state (the one ``start_entity`` was perceived in).
 
-        ``goal`` is the plan's goal (needed by the ``goal`` monitor; effects count from ``start_entity``)."""
+        ``goal`` is the plan's goal (needed by the ``goal`` monitor; effects count from
+        ``start_entity``). ``done``: steps already performed since ``start`` (looks), which
+        the execution, and so its judgement, begins with."""
         t0 = time.perf_counter()
         start_entity = np.asarray(start_entity)
-        result = ExecutionResult(plans=[plan], steps=[], detections=[], start=start, final_entity=start_entity)
+        result = ExecutionResult(plans=[plan], steps=list(done), detections=[], start=start,
+                                 final_entity=start_entity)
         entity, current, index, first = start_entity, plan, 0, 0
         while True:
             may_replan = replanner is not None and result.replans < self.max_replans

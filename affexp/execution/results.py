@@ -34,7 +34,7 @@ FIELDS: tuple[str, ...] = (
     "trajectory", "final_state", "success", "outcome", "without_replan", "timings",
 )
 #: Added to schema 1 later: written on every line now, absent from older files.
-ADDED_FIELDS: tuple[str, ...] = ("plan_status", "plan_message")
+ADDED_FIELDS: tuple[str, ...] = ("plan_status", "plan_message", "looks")
 
 #: A planned step "changes nothing" when every feature of its predicted effect stays below
 #: this fraction of the feature's maximum change (the thesis' 2 % relevance threshold).
@@ -82,11 +82,13 @@ def execution_fields(start: GroundTruth, execution: ExecutionResult | None,
 def build_result(index: int, scenario: Scenario, goal: str, seed: int, plan: Plan, start: GroundTruth,
                  execution: ExecutionResult | None, outcome: Outcome | None, timings: Mapping[str, float],
                  without_replan: tuple[ExecutionResult, Outcome | None] | None = None,
-                 max_change: np.ndarray | None = None) -> dict[str, Any]:
+                 max_change: np.ndarray | None = None, looks: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """One ``results.jsonl`` line (before JSON encoding).
 
     ``execution`` is the run as configured; with replanning on, ``without_replan`` is the
     thesis' run of the same plan without it (the same run when the monitor detected nothing).
+    ``looks`` (``execute.look_around``): the turns made because no plan was found, which
+    ``plan`` then starts with.
     """
     d: dict[str, Any] = {
         "schema": SCHEMA_VERSION, "index": index, "name": scenario.name, "goal": goal,
@@ -105,6 +107,9 @@ def build_result(index: int, scenario: Scenario, goal: str, seed: int, plan: Pla
     d["plan_status"], d["plan_message"] = status["status"], status["message"]
     d.update(execution_fields(start, execution, outcome))
     d["without_replan"] = None if without_replan is None else execution_fields(start, *without_replan)
+    d["looks"] = None if looks is None else dict(looks)
+    if looks and looks.get("stopped") and not d["stopped"]:
+        d["stopped"] = looks["stopped"]   # physics went unstable while looking around
     d["timings"] = {k: float(v) for k, v in timings.items()}
     return _jsonable(d)
 

@@ -10,6 +10,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from affexp.errors import ConfigError
 from affexp.execution.monitor import MODES
+from affexp.sequences.naming import SEPARATOR
 
 
 @dataclass(frozen=True)
@@ -22,6 +23,8 @@ class ExecuteSettings:
     monitor_slack: float | Mapping[str, float] = 0.0
     replan: bool = False
     max_replans: int = 2
+    #: Turns to make, one by one, while no plan is found (affexp/execution/looking.py).
+    look_around: tuple[str, ...] = ()
     record: bool = True
     generators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
@@ -32,6 +35,8 @@ class ExecuteSettings:
         extra = set(d) - known
         if extra:
             raise ConfigError(f"unknown execute key(s) {sorted(extra)}; known: {sorted(known)}")
+        if isinstance(d.get("look_around"), (list, tuple)):
+            d["look_around"] = tuple(str(a) for a in d["look_around"])
         s = cls(**d)
         if not isinstance(s.scenarios, str) or not s.scenarios:
             raise ConfigError(f"execute.scenarios must be a file name, a path or a generator name, got {s.scenarios!r}")
@@ -48,6 +53,7 @@ class ExecuteSettings:
                 raise ConfigError(f"execute.{key} must be true or false, got {getattr(s, key)!r}")
         if isinstance(s.max_replans, bool) or not isinstance(s.max_replans, int) or s.max_replans < 0:
             raise ConfigError(f"execute.max_replans must be an integer >= 0, got {s.max_replans!r}")
+        _check_looks(s.look_around)
         if not isinstance(s.generators, Mapping):
             raise ConfigError("execute.generators must map generator names to their parameters")
         return s
@@ -59,3 +65,17 @@ class ExecuteSettings:
             if unknown:
                 raise ConfigError(f"execute.monitor_slack names unknown goal(s) {unknown}; "
                                   f"available goals: {', '.join(sorted(set(goals)))}")
+
+
+#: What a look may be made of: turning in place.
+LOOK_ACTIONS: tuple[str, ...] = ("turn-left", "turn-right")
+
+
+def _check_looks(looks: Any) -> None:
+    example = "e.g. execute.look_around=[turn-left,turn-right+turn-right]"
+    if not isinstance(looks, tuple):
+        raise ConfigError(f"execute.look_around must be a list of turns ({example}), got {looks!r}")
+    for look in looks:
+        if any(a not in LOOK_ACTIONS for a in look.split(SEPARATOR)):
+            raise ConfigError(f"execute.look_around: {look!r} is not a turn; a look is {' or '.join(LOOK_ACTIONS)}, "
+                              f"or several joined by '{SEPARATOR}' ({example})")

@@ -26,6 +26,7 @@ from affexp.benchmark.summary import benchmark_metrics, is_benchmark
 from affexp.errors import ConfigError
 from affexp.execution.executor import ExecutionResult, Executor
 from affexp.execution.goal_files import GoalConfigs, available_goals
+from affexp.execution.looking import look_around, replay_looks
 from affexp.execution.outcomes import Outcome, SuccessCriteria, judge
 from affexp.execution.recording import ExecutionRecorder
 from affexp.execution.replanning import make_replanner
@@ -161,25 +162,38 @@ class _Run:
         goal_cfg, criteria = self.goals.configs[goal], self.goals.criteria[goal]
         plan = plan_stage(self.model, entity, goal_cfg, self.planner_cfg,
                           recorder=self.rec.base if self.rec.enabled else None)
+        target = Goal.from_config(goal_cfg, self.model.layout)
+        # What is run: the plan from where the robot stands, or after looking around for one.
+        run_plan, run_entity, run_goal, looked, shown = plan, entity, target, None, plan
+        if self.execute and not plan.found and self.settings.look_around:
+            search = make_replanner(self.model, goal_cfg, self.planner_cfg)
+            looked, perceived = look_around(self.executor, search, entity, self.settings.look_around)
+            shown = looked.plan(plan, perceived)
+            run_plan, run_entity, run_goal = looked.search, looked.entity, looked.goal(target)
         t2 = time.perf_counter()
         execution = outcome = None
         baseline: tuple[ExecutionResult, Outcome | None] | None = None
-        if self.execute and plan.found:
-            target = Goal.from_config(goal_cfg, self.model.layout)
-            execution, outcome = _execute(self.executor, plan, entity, start, criteria, self.robot, i, goal=target)
+        if self.execute and run_plan.found:
+            done = () if looked is None else looked.steps
+            execution, outcome = _execute(self.executor, run_plan, run_entity, start, criteria, self.robot, i,
+                                          goal=run_goal, done=done)
             if self.settings.replan:
                 baseline = (execution, outcome)
                 if execution.detections:  # otherwise replanning would change nothing
                     start = self._reset(i, scenario, seed, f"{scenario.name} (replanning)")
                     replanner = make_replanner(self.model, goal_cfg, self.planner_cfg)
-                    execution, outcome = _execute(self.executor, plan, entity, start, criteria, self.robot, i,
-                                                  replanner=replanner, goal=target)
+                    if looked is not None:
+                        replay_looks(self.executor, looked)
+                        replanner = looked.replanner(replanner)
+                    execution, outcome = _execute(self.executor, run_plan, run_entity, start, criteria, self.robot,
+                                                  i, replanner=replanner, goal=run_goal, done=done)
             self.rec.log_text(f"scenario {i} {scenario.name}: success {None if outcome is None else outcome.success}")
         t3 = time.perf_counter()
         timings = {"perceive_s": t1 - t0, "plan_s": t2 - t1, "execute_s": t3 - t2, "total_s": t3 - t0,
                    "replan_s": 0.0 if execution is None else sum(execution.replan_seconds)}
-        return build_result(i, scenario, goal, seed, plan, start, execution, outcome, timings,
-                            without_replan=baseline, max_change=self.model.layout.max_change)
+        return build_result(i, scenario, goal, seed, shown, start, execution, outcome, timings,
+                            without_replan=baseline, max_change=self.model.layout.max_change,
+                            looks=None if looked is None else looked.to_dict())
 
 
 def _verdict_text(result: Mapping[str, Any]) -> str:
@@ -191,8 +205,8 @@ def _verdict_text(result: Mapping[str, Any]) -> str:
 
 def _execute(executor: Executor, plan: Any, entity: np.ndarray, start: GroundTruth,
              criteria: SuccessCriteria | None, robot: RobotSpec, index: int,
-             replanner: Any = None, goal: Any = None) -> tuple[ExecutionResult, Outcome | None]:
-    result = executor.run(plan, entity, start, scenario=index, replanner=replanner, goal=goal)
+             replanner: Any = None, goal: Any = None, done: Any = ()) -> tuple[ExecutionResult, Outcome | None]:
+    result = executor.run(plan, entity, start, scenario=index, replanner=replanner, goal=goal, done=done)
     outcome = None if criteria is None else judge(criteria, result.execution, robot)
     return result, outcome
 

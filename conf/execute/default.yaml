@@ -30,6 +30,16 @@ replan: false
 # finds nothing lets the robot go on with the plan it had.
 max_replans: 2
 
+# Turn to look when no plan is found (affexp/execution/looking.py): the turns to make one
+# by one, planning again from each new view (an effect goal counts the turns made), until
+# a search finds a plan. The scanner sees 180 degrees from 20 cm ahead of the body's
+# centre, so an object beside the robot is at the edge of the view or beyond it, and no
+# plan can be read off that scan. E.g. [turn-left, turn-right+turn-right]: look 45 degrees
+# left, then 45 degrees right of the start. The looks are real actions: the ground truth
+# judges them with the plan, and the results' plan starts with them. Empty (the thesis):
+# no plan is no plan.
+look_around: []
+
 # Log executions to the job's rerun recording: robot and object motion on the sim_time
 # timeline (scenarios one after another), planned vs observed effect per step on the
 # step timeline. Costs one scan log per action; turn off for large grids if size matters.

@@ -14,6 +14,9 @@ from affexp.stages.learn import learn
 from affexp.tracking import Tracker
 
 SMALL_SCAN = ["simulator.scanner.rows=90", "simulator.scanner.cols=90"]
+#: The kinematic world's small model (tests/integration/conftest.py's ``kinematic``).
+KINEMATIC = ["simulator=kinematic", *SMALL_SCAN, "collect.settings=150", "collect.workers=1", "collect.chunk_size=50",
+             "collect.record_interactions=0", "planner.max_depth=3"]
 
 
 def compose_cfg(overrides: list[str]):

@@ -29,7 +29,7 @@ from affexp.stages.model_ref import load_model_ref
 from affexp.tracking import Tracker
 from affexp.types import ACTIONS, Plan, PlanStep, Scene, SceneObject
 
-from execute_support import CENTRED_BOX, CLEAR, SMALL_SCAN, compose_cfg, learned_model, scenario_file
+from execute_support import CENTRED_BOX, CLEAR, KINEMATIC, compose_cfg, scenario_file
 
 # ----------------------------------------------------------- scripted predictor
 class TranslationCounter:
@@ -219,16 +219,6 @@ def test_without_a_new_plan_the_robot_goes_on_with_the_old_one(scripted, budget,
 
 
 # ------------------------------------------------------ learned kinematic model
-KINEMATIC = ["simulator=kinematic", *SMALL_SCAN, "collect.settings=150", "collect.workers=1", "collect.chunk_size=50",
-             "collect.record_interactions=0", "planner.max_depth=3"]
-
-
-@pytest.fixture(scope="session")
-def kinematic(tmp_path_factory):
-    cfg = compose_cfg(KINEMATIC)
-    return cfg, learned_model(cfg, tmp_path_factory.mktemp("kinematic-model"))
-
-
 def with_scenarios(path_or_name: str, *extra: str):
     return compose_cfg([*KINEMATIC, f"execute.scenarios={path_or_name}", *extra])
 

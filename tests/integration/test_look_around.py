@@ -1,0 +1,124 @@
+"""Looking around when no plan is found (``execute.look_around``), in the kinematic world.
+
+A scripted predictor whose turns are known exactly pins down what a look does to the
+search (the goal counts the turn already made) and to the execution (the looks run first
+and are judged with the plan); a model learned in the kinematic world checks the results
+fields through ``evaluate``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from affexp import registry
+from affexp.errors import ConfigError
+from affexp.execution.executor import Executor
+from affexp.execution.looking import LOOK, look_around
+from affexp.execution.replanning import make_replanner
+from affexp.planning.goals import Goal
+from affexp.stages.evaluate import evaluate
+from affexp.types import ACTIONS, Scene
+
+from execute_support import CLEAR, KINEMATIC, compose_cfg, scenario_file
+
+EIGHTH = math.pi / 4
+
+
+class RotationCounter:
+    """Predicts each turn's 45 degrees exactly, and nothing for the other actions; the
+    effect id is the encoder's rotation in eighths of a turn."""
+
+    actions = ACTIONS
+
+    def __init__(self, layout):
+        self.layout = layout
+        self.r = layout.index("encoder.rotation")
+
+    def predict_action(self, action, entities):
+        e = np.atleast_2d(entities)
+        eff = np.zeros_like(e, dtype=np.float64)
+        eff[:, self.r] = {"turn-left": EIGHTH, "turn-right": -EIGHTH}.get(action, 0.0)
+        return np.floor((e[:, self.r] + eff[:, self.r]) / EIGHTH + 0.5).astype(int), eff
+
+
+#: Turn left by 135 degrees: three turns, one more than the searches below may plan.
+TURNED = {"name": "turned", "effect": [{"feature": "encoder.rotation", "target": 3 * EIGHTH, "tolerance": 0.1}]}
+SHALLOW = {"name": "bfs", "max_depth": 2}
+
+
+@pytest.fixture()
+def scripted():
+    sim = registry.build("simulator", {"name": "kinematic", "scanner": {"rows": 60, "cols": 60, "noise_sigma": 0.0}})
+    ext = registry.build("features", {"name": "range_grid", "grid": [30, 30]})
+    sim.reset(Scene())
+    ext.fit([sim.observe()])
+    model = RotationCounter(ext.layout_)
+    gt = sim.reset(Scene(), seed=0)
+    return sim, ext, model, gt, ext.transform([sim.observe()])[0]
+
+
+def test_a_look_counts_towards_the_goal_and_runs_before_the_plan(scripted):
+    sim, ext, model, gt, e0 = scripted
+    search = make_replanner(model, TURNED, SHALLOW)
+    assert not search(e0, np.zeros_like(e0)).found          # three turns: beyond depth 2
+    executor = Executor(sim, ext, model, "next")
+    looked, perceived = look_around(executor, search, e0, ["turn-left"])
+    assert looked.actions == ["turn-left"] and looked.search.found
+    assert looked.search.actions == ["turn-left", "turn-left"]  # the look's 45 degrees counted
+    assert looked.achieved[model.r] == pytest.approx(EIGHTH, abs=1e-6)
+    shown = looked.plan(search(e0, np.zeros_like(e0)), perceived)
+    assert shown.actions == ["turn-left"] * 3 and shown.effect_ids[0] == -1
+    target = looked.goal(Goal.from_config(TURNED, model.layout))
+    result = executor.run(looked.search, looked.entity, gt, goal=target, done=looked.steps)
+    assert result.execution.actions == ("turn-left",) * 3 and result.monitor == [LOOK, "ok", "ok"]
+    assert result.execution.final.robot_pose[2] == pytest.approx(3 * EIGHTH, abs=1e-6)  # by ground truth
+
+
+def test_looks_go_on_until_a_search_finds_a_plan_and_stop_there(scripted):
+    sim, ext, model, gt, e0 = scripted
+    search = make_replanner(model, TURNED, SHALLOW)
+    looked, _ = look_around(Executor(sim, ext, model, "next"), search, e0,
+                            ["turn-right", "turn-left+turn-left", "turn-left"])
+    # right: 180 degrees to go, no plan; back and left: 45 degrees achieved, a plan: the last look is never made
+    assert looked.actions == ["turn-right", "turn-left+turn-left"] and len(looked.searches) == 2
+    assert looked.search.actions == ["turn-left", "turn-left"]
+
+
+def test_no_plan_after_every_look_is_no_plan(scripted):
+    sim, ext, model, gt, e0 = scripted
+    far = {"name": "far", "effect": [{"feature": "encoder.translation", "target": 5.0}]}
+    looked, _ = look_around(Executor(sim, ext, model, "next"), make_replanner(model, far, SHALLOW), e0,
+                            ["turn-left", "turn-right+turn-right"])
+    assert looked.actions == ["turn-left", "turn-right+turn-right"] and not looked.search.found
+    assert looked.to_dict() == {"actions": ["turn-left", "turn-right+turn-right"], "searches": 2, "found": False,
+                                "stopped": ""}
+
+
+@pytest.mark.parametrize("looks", ["[lift]", "[turn-left+move-forward]", "turn-left"])
+def test_a_look_that_is_not_a_turn_is_a_config_error(kinematic, tmp_path, looks):
+    _, model = kinematic
+    c = compose_cfg([*KINEMATIC, f"execute.look_around={looks}"])
+    with pytest.raises(ConfigError, match="execute.look_around"):
+        evaluate(c, model, tmp_path, execute=True)
+
+
+def test_evaluate_writes_the_looks_and_starts_plan_and_execution_with_them(kinematic, tmp_path):
+    _, model = kinematic
+    # nothing to approach: the first search finds no plan, so the robot looks around
+    f = scenario_file(tmp_path, [{"name": "empty", "goal": "approach", "scene": CLEAR}])
+    looks = ["turn-left", "turn-right+turn-right"]
+    c = compose_cfg([*KINEMATIC, f"execute.scenarios={f}", "execute.look_around=[turn-left,turn-right+turn-right]"])
+    (r,) = evaluate(c, model, tmp_path / "on", execute=True)["results"]
+    done = r["looks"]["actions"]
+    assert done == looks[:len(done)] and done and r["looks"]["searches"] == len(done)
+    if r["plan_found"]:   # a (false) plan from a later view: it starts with the looks, and so does the execution
+        assert r["plan"][:len(done)] == done and r["predicted"][:len(done)] == [-1] * len(done)
+        assert r["executed_actions"][:len(done)] == done and r["monitor"][:len(done)] == [LOOK] * len(done)
+    else:
+        assert done == looks and not r["executed"]
+    (off,) = evaluate(compose_cfg([*KINEMATIC, f"execute.scenarios={f}"]), model, tmp_path / "off",
+                      execute=True)["results"]
+    assert off["looks"] is None and not off["plan_found"]
