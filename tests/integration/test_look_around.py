@@ -22,7 +22,7 @@ from affexp.planning.goals import Goal
 from affexp.stages.evaluate import evaluate
 from affexp.types import ACTIONS, Scene
 
-from execute_support import CLEAR, KINEMATIC, compose_cfg, scenario_file
+from execute_support import CLEAR, KINEMATIC, SMALL_SCAN, compose_cfg, scenario_file
 
 EIGHTH = math.pi / 4
 
@@ -49,15 +49,24 @@ TURNED = {"name": "turned", "effect": [{"feature": "encoder.rotation", "target":
 SHALLOW = {"name": "bfs", "max_depth": 2}
 
 
-@pytest.fixture()
-def scripted():
-    sim = registry.build("simulator", {"name": "kinematic", "scanner": {"rows": 60, "cols": 60, "noise_sigma": 0.0}})
+def _simulator(name: str):
+    if name == "dart":
+        pytest.importorskip("affexp_dart")
+        return registry.build("simulator", compose_cfg(["simulator=dart", *SMALL_SCAN,
+                                                        "simulator.scanner.backend=analytic"]).simulator)
+    return registry.build("simulator", {"name": "kinematic", "scanner": {"rows": 60, "cols": 60, "noise_sigma": 0.0}})
+
+
+@pytest.fixture(params=["kinematic", pytest.param("dart", marks=pytest.mark.dart)])
+def scripted(request):
+    """The scripted predictor on a world (the DART one turns by physics, not by decree)."""
+    sim = _simulator(request.param)
     ext = registry.build("features", {"name": "range_grid", "grid": [30, 30]})
-    sim.reset(Scene())
+    gt = sim.reset(Scene(), seed=0)
     ext.fit([sim.observe()])
     model = RotationCounter(ext.layout_)
-    gt = sim.reset(Scene(), seed=0)
-    return sim, ext, model, gt, ext.transform([sim.observe()])[0]
+    yield sim, ext, model, gt, ext.transform([sim.observe()])[0]
+    sim.close()
 
 
 def test_a_look_counts_towards_the_goal_and_runs_before_the_plan(scripted):
@@ -68,13 +77,13 @@ def test_a_look_counts_towards_the_goal_and_runs_before_the_plan(scripted):
     looked, perceived = look_around(executor, search, e0, ["turn-left"])
     assert looked.actions == ["turn-left"] and looked.search.found
     assert looked.search.actions == ["turn-left", "turn-left"]  # the look's 45 degrees counted
-    assert looked.achieved[model.r] == pytest.approx(EIGHTH, abs=1e-6)
+    assert looked.achieved[model.r] == pytest.approx(EIGHTH, abs=0.02)
     shown = looked.plan(search(e0, np.zeros_like(e0)), perceived)
     assert shown.actions == ["turn-left"] * 3 and shown.effect_ids[0] == -1
     target = looked.goal(Goal.from_config(TURNED, model.layout))
     result = executor.run(looked.search, looked.entity, gt, goal=target, done=looked.steps)
     assert result.execution.actions == ("turn-left",) * 3 and result.monitor == [LOOK, "ok", "ok"]
-    assert result.execution.final.robot_pose[2] == pytest.approx(3 * EIGHTH, abs=1e-6)  # by ground truth
+    assert result.execution.final.robot_pose[2] == pytest.approx(3 * EIGHTH, abs=0.05)  # by ground truth
 
 
 def test_looks_go_on_until_a_search_finds_a_plan_and_stop_there(scripted):
