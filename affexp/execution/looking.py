@@ -8,7 +8,10 @@ that finds no plan from where it stands can turn and look again. With
 the new view; when that finds nothing either, it turns right twice (45 degrees right of
 where it started) and plans once more. The search after a look plans for the goal as it
 stands after the look (:class:`~affexp.execution.replanning.ProgressGoal`: an effect goal
-counts the turn already made). The looks are real actions: they run in the simulator,
+counts the turn already made). ``execute.look_max_actions`` and ``execute.look_skip_undo``
+turn down plans found after a look that are long or start by undoing it (the robot then
+makes the next look): on the benchmark those were most of the plans on scenes with no
+plan (docs/science.md, "Turning to look"). The looks are real actions: they run in the simulator,
 the ground truth judges the whole execution, looks included, and the plan written to the
 results starts with them.
 """
@@ -16,6 +19,7 @@ results starts with them.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -24,7 +28,7 @@ import numpy as np
 
 from affexp.execution.executor import Executor, Replanner, StepRecord
 from affexp.execution.replanning import ProgressGoal
-from affexp.simulators.behaviours import perform
+from affexp.simulators.behaviours import expand, perform
 from affexp.types import Plan, PlanStep
 
 #: The monitor status of a look step (it was performed, not planned: nothing to monitor).
@@ -87,10 +91,26 @@ class LookAround:
                                    seconds=sum(p.seconds for p in searches), stats=stats)
 
 
+#: The turn that undoes each turn.
+UNDO: dict[str, str] = {"turn-left": "turn-right", "turn-right": "turn-left"}
+
+
+def acceptable(plan: Plan, look: str, max_actions: int | None = None, skip_undo: bool = False) -> bool:
+    """Whether a plan found after ``look`` counts: at most ``max_actions`` atomic actions, and
+    (``skip_undo``) not starting by undoing the look's last turn - that plan is one from the
+    view already searched, with a turn there and back on top."""
+    actions = expand(plan.actions)
+    if max_actions is not None and len(actions) > max_actions:
+        return False
+    return not (skip_undo and actions and actions[0] == UNDO.get(expand([look])[-1]))
+
+
 def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], Plan], start_entity: np.ndarray,
-                looks: Sequence[str]) -> tuple[LookAround, list[np.ndarray]]:
+                looks: Sequence[str], max_actions: int | None = None,
+                skip_undo: bool = False) -> tuple[LookAround, list[np.ndarray]]:
     """Perform ``looks`` one by one, searching after each (``search(entity, achieved)``),
-    until a search finds a plan; returns what happened and the entity perceived after each look."""
+    until a search finds an :func:`acceptable` plan; returns what happened and the entity
+    perceived after each look."""
     start_entity = np.asarray(start_entity, dtype=np.float64)
     entity, steps, perceived, searches = start_entity, [], [], []
     spent, stopped = 0.0, ""
@@ -104,9 +124,15 @@ def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], P
         entity = executor.perceive()
         perceived.append(entity)
         t = time.perf_counter()
-        searches.append(search(entity, entity - start_entity))
+        found = search(entity, entity - start_entity)
+        if found.found and not acceptable(found, action, max_actions, skip_undo):
+            found = dataclasses.replace(found, found=False, steps=(), total_effect=None, goal_distance=math.inf,
+                                        stats={**found.stats, "turned_down": found.actions, "status": "no_plan",
+                                               "message": f"the plan {' '.join(found.actions)} after {action} was "
+                                                          "turned down (execute.look_max_actions, look_skip_undo)"})
+        searches.append(found)
         spent += time.perf_counter() - t
-        if searches[-1].found:
+        if found.found:
             break
     last = searches[-1] if searches and not stopped else Plan(False)
     return LookAround(tuple(steps), start_entity, entity, last, spent, stopped, tuple(searches)), perceived

@@ -25,6 +25,10 @@ class ExecuteSettings:
     max_replans: int = 2
     #: Turns to make, one by one, while no plan is found (affexp/execution/looking.py).
     look_around: tuple[str, ...] = ()
+    #: A plan found after a look counts only with at most this many atomic actions (None: any).
+    look_max_actions: int | None = None
+    #: ... and only if it does not start by undoing the last look's turn.
+    look_skip_undo: bool = False
     record: bool = True
     generators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
@@ -48,12 +52,15 @@ class ExecuteSettings:
                 where = "execute.monitor_slack" + (f".{goal}" if goal is not None else "")
                 raise ConfigError(f"{where} must be a number >= 0 (goal scales) or a mapping from goal names "
                                   f"to such numbers, got {slack!r}")
-        for key in ("replan", "record"):
+        for key in ("replan", "record", "look_skip_undo"):
             if not isinstance(getattr(s, key), bool):
                 raise ConfigError(f"execute.{key} must be true or false, got {getattr(s, key)!r}")
         if isinstance(s.max_replans, bool) or not isinstance(s.max_replans, int) or s.max_replans < 0:
             raise ConfigError(f"execute.max_replans must be an integer >= 0, got {s.max_replans!r}")
         _check_looks(s.look_around)
+        m = s.look_max_actions
+        if m is not None and (isinstance(m, bool) or not isinstance(m, int) or m < 1):
+            raise ConfigError(f"execute.look_max_actions must be an integer >= 1 or null (no limit), got {m!r}")
         if not isinstance(s.generators, Mapping):
             raise ConfigError("execute.generators must map generator names to their parameters")
         return s

@@ -167,7 +167,9 @@ class _Run:
         run_plan, run_entity, run_goal, looked, shown = plan, entity, target, None, plan
         if self.execute and not plan.found and self.settings.look_around:
             search = make_replanner(self.model, goal_cfg, self.planner_cfg)
-            looked, perceived = look_around(self.executor, search, entity, self.settings.look_around)
+            looked, perceived = look_around(self.executor, search, entity, self.settings.look_around,
+                                            max_actions=self.settings.look_max_actions,
+                                            skip_undo=self.settings.look_skip_undo)
             shown = looked.plan(plan, perceived)
             run_plan, run_entity, run_goal = looked.search, looked.entity, looked.goal(target)
         t2 = time.perf_counter()

@@ -39,6 +39,14 @@ max_replans: 2
 # judges them with the plan, and the results' plan starts with them. Empty (the thesis):
 # no plan is no plan.
 look_around: []
+# A plan found after a look counts only with at most this many atomic actions (null: any
+# length) and, with look_skip_undo, only if it does not start by undoing the look's last
+# turn (that plan is one from the view already searched, with a turn there and back on
+# top); otherwise the robot makes the next look. On the benchmark most plans found after
+# a look on scenes with no plan were 4-9 actions long or started by turning back, the
+# plans that reached a goal 1-3 (docs/science.md, "Turning to look").
+look_max_actions: null
+look_skip_undo: false
 
 # Log executions to the job's rerun recording: robot and object motion on the sim_time
 # timeline (scenarios one after another), planned vs observed effect per step on the

@@ -106,6 +106,36 @@ def test_no_plan_after_every_look_is_no_plan(scripted):
                                 "stopped": ""}
 
 
+@pytest.mark.parametrize("max_actions, found", [(None, True), (2, True), (1, False)])
+def test_a_plan_after_a_look_longer_than_the_limit_is_turned_down(scripted, max_actions, found):
+    sim, ext, model, gt, e0 = scripted
+    looked, _ = look_around(Executor(sim, ext, model, "next"), make_replanner(model, TURNED, SHALLOW), e0,
+                            ["turn-left"], max_actions=max_actions)
+    assert looked.search.found is found and looked.search.actions == (["turn-left"] * 2 if found else [])
+    if not found:
+        assert looked.search.stats["turned_down"] == ["turn-left", "turn-left"]
+
+
+@pytest.mark.parametrize("skip_undo", [False, True])
+def test_a_plan_that_starts_by_undoing_the_look_can_be_turned_down(scripted, skip_undo):
+    sim, ext, model, gt, e0 = scripted
+    half_turn = "+".join(["turn-left"] * 4)   # 180 degrees left: the goal (135) is one turn right of here
+    looked, _ = look_around(Executor(sim, ext, model, "next"), make_replanner(model, TURNED, SHALLOW), e0,
+                            [half_turn, "turn-right"], skip_undo=skip_undo)
+    if skip_undo:   # "turn-right" undoes the look: the robot makes the next look, which reaches the goal
+        assert looked.actions == [half_turn, "turn-right"] and looked.search.found and looked.search.actions == []
+    else:
+        assert looked.actions == [half_turn] and looked.search.actions == ["turn-right"]
+
+
+@pytest.mark.parametrize("key, value", [("look_max_actions", 0), ("look_max_actions", "3"), ("look_skip_undo", "yes")])
+def test_a_bad_look_limit_is_a_config_error(key, value):
+    from affexp.execution.settings import ExecuteSettings
+
+    with pytest.raises(ConfigError, match=f"execute.{key}"):
+        ExecuteSettings.from_config({"look_around": ["turn-left"], key: value})
+
+
 @pytest.mark.parametrize("looks", ["[lift]", "[turn-left+move-forward]", "turn-left"])
 def test_a_look_that_is_not_a_turn_is_a_config_error(kinematic, tmp_path, looks):
     _, model = kinematic
