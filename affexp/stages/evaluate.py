@@ -184,10 +184,11 @@ class _Run:
                 if execution.detections:  # otherwise replanning would change nothing
                     start = self._reset(i, scenario, seed, f"{scenario.name} (replanning)")
                     replanner = make_replanner(self.model, goal_cfg, self.planner_cfg)
-                    if looked is not None:
-                        replay_looks(self.executor, looked)
+                    again = run_entity
+                    if looked is not None:   # the same looks again (the simulator is deterministic)
+                        again = replay_looks(self.executor, looked)
                         replanner = looked.replanner(replanner)
-                    execution, outcome = _execute(self.executor, run_plan, run_entity, start, criteria, self.robot,
+                    execution, outcome = _execute(self.executor, run_plan, again, start, criteria, self.robot,
                                                   i, replanner=replanner, goal=run_goal, done=done)
             self.rec.log_text(f"scenario {i} {scenario.name}: success {None if outcome is None else outcome.success}")
         t3 = time.perf_counter()
