@@ -43,7 +43,6 @@ class LookAround:
     start_entity: np.ndarray
     entity: np.ndarray          # perceived after the last look
     search: Plan                # the search from ``entity`` (found or not)
-    seconds_searching: float
     stopped: str = ""           # physics went unstable during a look
     searches: tuple[Plan, ...] = ()   # one per look performed (the last is ``search``)
 
@@ -113,7 +112,7 @@ def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], P
     perceived after each look."""
     start_entity = np.asarray(start_entity, dtype=np.float64)
     entity, steps, perceived, searches = start_entity, [], [], []
-    spent, stopped = 0.0, ""
+    stopped = ""
     for k, action in enumerate(looks):
         t = time.perf_counter()
         gt = perform(executor.simulator, action)
@@ -123,7 +122,6 @@ def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], P
             break
         entity = executor.perceive()
         perceived.append(entity)
-        t = time.perf_counter()
         found = search(entity, entity - start_entity)
         if found.found and not acceptable(found, action, max_actions, skip_undo):
             found = dataclasses.replace(found, found=False, steps=(), total_effect=None, goal_distance=math.inf,
@@ -131,11 +129,10 @@ def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], P
                                                "message": f"the plan {' '.join(found.actions)} after {action} was "
                                                           "turned down (execute.look_max_actions, look_skip_undo)"})
         searches.append(found)
-        spent += time.perf_counter() - t
         if found.found:
             break
     last = searches[-1] if searches and not stopped else Plan(False)
-    return LookAround(tuple(steps), start_entity, entity, last, spent, stopped, tuple(searches)), perceived
+    return LookAround(tuple(steps), start_entity, entity, last, stopped, tuple(searches)), perceived
 
 
 def replay_looks(executor: Executor, looked: LookAround) -> np.ndarray:
