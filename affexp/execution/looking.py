@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,11 +73,13 @@ class LookAround:
         """The plan as the results show it: the looks, then the search's plan.
 
         A look's step carries what was perceived (effect id -1: no class was predicted);
-        nodes and seconds add up over the first search and every search after a look."""
+        nodes (in total and per depth) and seconds add up over the first search and every
+        search after a look."""
         searches = (first, *self.searches)
         stats = dict(self.search.stats)
         stats["looks"] = len(self.steps)
         stats["searches"] = len(searches)
+        stats["expanded_per_depth"] = _sum_per_depth(p.stats.get("expanded_per_depth", []) for p in searches)
         if not self.search.found:
             return dataclasses.replace(self.search, nodes_expanded=sum(p.nodes_expanded for p in searches),
                                        seconds=sum(p.seconds for p in searches), stats=stats)
@@ -88,6 +90,17 @@ class LookAround:
         return dataclasses.replace(self.search, steps=looks + self.search.steps, total_effect=total,
                                    nodes_expanded=sum(p.nodes_expanded for p in searches),
                                    seconds=sum(p.seconds for p in searches), stats=stats)
+
+
+def _sum_per_depth(lists: Iterable[Sequence[int]]) -> list[int]:
+    """Element-wise sum of per-depth node counts of different lengths."""
+    total: list[int] = []
+    for counts in lists:
+        for depth, n in enumerate(counts):
+            if depth == len(total):
+                total.append(0)
+            total[depth] += int(n)
+    return total
 
 
 #: The turn that undoes each turn.

@@ -1,8 +1,11 @@
 # @package _global_
 # Ablation (docs/science.md, "Turning to look"): when the first search finds no plan, look
 # 45 degrees left and plan again, then 45 degrees right of the start and plan once more
-# (affexp/execution/looking.py).
+# (affexp/execution/looking.py). A plan found after a look counts only with at most 3
+# atomic actions and if it does not start by undoing the look's turn (method=affexp's setting).
 execute:
   look_around: [turn-left, turn-right+turn-right]
+  look_max_actions: 3
+  look_skip_undo: true
 ablation:
   name: looks

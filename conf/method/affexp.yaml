@@ -72,6 +72,19 @@ collect:
     sequences: [move-forward+move-forward, turn-left+move-forward, turn-right+move-forward]
 execute:
   monitor: goal
+  # When the first search finds no plan, look 45 degrees left and plan again, then 45
+  # degrees right of the start and plan once more (affexp/execution/looking.py): the scanner
+  # sees 180 degrees from 20 cm ahead of the body's centre, so an object beside the robot is
+  # out of view and no plan can be read off the first scan. A plan found after a look counts
+  # only with at most 3 atomic actions and if it does not start by undoing the look's turn:
+  # without the two limits the negatives got plans 18 / 7 / 27 % of the time (approach /
+  # lift / stack, development) instead of 7 / 0 / 12 %. Default's models, 3 seeds per set
+  # (2026-12-24): development success 76.3 -> 82.5 %, right decisions 80.4 -> 85.1 % (every
+  # seed up); held-out 70.5 -> 80.5 %, right decisions 75.0 -> 82.7 %; negatives with a plan
+  # unchanged on both sets (docs/science.md, "Turning to look when no plan is found").
+  look_around: [turn-left, turn-right+turn-right]
+  look_max_actions: 3
+  look_skip_undo: true
   # A miss of the goal up to this many of its scales is no failure, after the last step
   # (what is perceived) and before it (the rest of the plan predicted from what is
   # perceived). The feature bounds are tighter than the ground truth they stand for.

@@ -237,7 +237,15 @@ def test_evaluate_sample_plans_writes_every_field_and_logs(kinematic, tmp_path):
     for r in results:
         assert set(FIELDS) <= set(r) and set(ADDED_FIELDS) <= set(r)
         assert r["plan_status"] == ("found" if r["plan_found"] else "no_plan")
-        assert r["plan_message"].startswith("plan of" if r["plan_found"] else f"no plan within depth {cfg.planner.max_depth}")
+        looks = r["looks"]   # method=affexp looks around when the first search finds nothing
+        if looks is not None:
+            made = looks["actions"]
+            assert made == list(cfg.execute.look_around)[:len(made)] and looks["found"] == r["plan_found"]
+            assert r["plan"][:len(made)] == (made if r["plan_found"] else [])
+        if r["plan_found"]:
+            assert r["plan_message"].startswith("plan of")
+        elif looks is None or not r["plan_message"].endswith("turned down (execute.look_max_actions, look_skip_undo)"):
+            assert r["plan_message"].startswith(f"no plan within depth {cfg.planner.max_depth}")
         assert r["goal"] in ("advance", "approach", "lift", "stack")
         assert len(r["predicted"]) == len(r["plan"])
         assert r["executed"] == r["plan_found"]

@@ -153,11 +153,12 @@ def test_evaluate_writes_the_looks_and_starts_plan_and_execution_with_them(kinem
     (r,) = evaluate(c, model, tmp_path / "on", execute=True)["results"]
     done = r["looks"]["actions"]
     assert done == looks[:len(done)] and done and r["looks"]["searches"] == len(done)
+    assert sum(r["expanded_per_depth"]) == r["nodes_expanded"]   # every search counted, per depth too
     if r["plan_found"]:   # a (false) plan from a later view: it starts with the looks, and so does the execution
         assert r["plan"][:len(done)] == done and r["predicted"][:len(done)] == [-1] * len(done)
         assert r["executed_actions"][:len(done)] == done and r["monitor"][:len(done)] == [LOOK] * len(done)
     else:
         assert done == looks and not r["executed"]
-    (off,) = evaluate(compose_cfg([*KINEMATIC, f"execute.scenarios={f}"]), model, tmp_path / "off",
-                      execute=True)["results"]
+    (off,) = evaluate(compose_cfg([*KINEMATIC, f"execute.scenarios={f}", "execute.look_around=[]"]), model,
+                      tmp_path / "off", execute=True)["results"]
     assert off["looks"] is None and not off["plan_found"]
