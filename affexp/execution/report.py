@@ -54,6 +54,9 @@ def format_results_table(results: Sequence[Mapping[str, Any]]) -> str:
         plan = " ".join(r["plan"]) if r["plan_found"] else "-"
         if r.get("plan_status") == "budget_exhausted":
             plan += f"  ({r.get('plan_message')})"
+        looks = r.get("looks") or {}
+        if not r["plan_found"] and looks.get("actions"):   # execute.look_around: the turns made all the same
+            plan += f"  (looked: {' '.join(looks['actions'])})"
         if r.get("replans"):
             plan += f"  (+{r['replans']} replan{'s' if r['replans'] > 1 else ''})"
         mon = "-" if not r.get("executed") else ("failed" if r.get("detections") else "ok")

@@ -162,3 +162,7 @@ def test_summary_metrics_and_table():
     assert table[0].split() == ["goal", "scene", "plan", "monitor", "success"]
     assert table[2].split() == ["advance", "a", "move-forward", "ok", "yes"]
     assert "no plan (expected)" in table[5] and table[3].split()[-2:] == ["failed", "no"]
+    # The robot turned to look and still found nothing: the table says so.
+    looked = {**rs[3], "looks": {"actions": ["turn-left", "turn-right+turn-right"], "searches": 2, "found": False}}
+    assert format_results_table([looked]).splitlines()[2].split() == [
+        "lift", "d", "-", "(looked:", "turn-left", "turn-right+turn-right)", "-", "no", "plan", "(expected)"]
