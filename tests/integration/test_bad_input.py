@@ -8,7 +8,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import pytest
@@ -21,31 +20,65 @@ AFFEXP = Path(sys.executable).with_name("affexp")
 MEMORY_LIMIT_MB = 1000
 
 
+#: Runs a command as its own child and writes the child's peak RSS (kB, ``os.wait4``: the
+#: child and the workers it waited for) to the file named first. Measured from this small
+#: process, not from pytest's: Linux carries the parent's peak RSS into a child across fork
+#: and exec, so a job started by a pytest worker of 1.2 GB "peaks" at 1.2 GB whatever it did.
+#: The job gets SIGKILL when this process dies (PR_SET_PDEATHSIG), so a timeout kills both.
+_MEASURE = """
+import ctypes, os, signal, sys
+peak_file, argv = sys.argv[1], sys.argv[2:]
+pid = os.fork()
+if pid == 0:
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)
+        os.execv(argv[0], argv)
+    finally:
+        os._exit(127)
+_, status, usage = os.wait4(pid, 0)
+with open(peak_file, "w") as f:
+    f.write(str(usage.ru_maxrss))
+if os.WIFSIGNALED(status):
+    signal.signal(os.WTERMSIG(status), signal.SIG_DFL)
+    os.kill(os.getpid(), os.WTERMSIG(status))
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
 def _affexp(args: list[str], cwd: Path, timeout: float = 600, env: dict[str, str] | None = None
             ) -> subprocess.CompletedProcess:
-    """Run the CLI; the result also carries ``peak_mb``, the peak RSS of the job (``os.wait4``:
-    the process and the workers it waited for)."""
+    """Run the CLI; the result also carries ``peak_mb``, the peak RSS of the job and the
+    workers it waited for (see ``_MEASURE``)."""
     env = {**os.environ, "AFFEXP_CACHE": str(cwd / "cache"), **(env or {})}
     env.pop("MLFLOW_TRACKING_URI", None)
-    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
-        proc = subprocess.Popen([str(AFFEXP), *args], cwd=cwd, stdout=out, stderr=err, text=True, env=env)
-        deadline = time.monotonic() + timeout
-        while True:
-            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-            if pid:
-                break
-            if time.monotonic() > deadline:
-                proc.kill()
-                proc.wait()
-                raise subprocess.TimeoutExpired(proc.args, timeout)
-            time.sleep(0.02)
-        proc.returncode = os.waitstatus_to_exitcode(status)
+    cmd = [str(AFFEXP), *args]
+    with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryFile("w+") as out, \
+            tempfile.TemporaryFile("w+") as err:
+        peak_file = Path(tmp) / "peak_kb"
+        proc = subprocess.Popen([sys.executable, "-c", _MEASURE, str(peak_file), *cmd], cwd=cwd, stdout=out,
+                                stderr=err, text=True, env=env)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+            raise subprocess.TimeoutExpired(cmd, timeout) from None
         out.seek(0)
         err.seek(0)
-        done = subprocess.CompletedProcess(proc.args, proc.returncode, out.read(), err.read())
-    done.peak_mb = usage.ru_maxrss / 1024  # type: ignore[attr-defined]
+        done = subprocess.CompletedProcess(cmd, proc.returncode, out.read(), err.read())
+        done.peak_mb = int(peak_file.read_text()) / 1024  # type: ignore[attr-defined]
     return done
 
+
+
+def test_a_job_s_peak_memory_is_its_own_not_the_test_process_s(tmp_path):
+    """The memory limits below mean something only if a job's peak leaves out pytest's own."""
+    ballast = bytearray(1500 * 2**20)
+    ballast[::4096] = b"x" * len(range(0, len(ballast), 4096))   # touch every page: 1.5 GB resident
+    out = _affexp(["--help"], tmp_path)
+    del ballast
+    assert out.returncode == 0 and "affexp" in out.stdout
+    assert 10 < out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
 
 #: Progress lines a stage may print before it meets the problem (affexp/progress.py).
 PROGRESS = ("collect:", "learn:", "plan:", "execute:", "benchmark:", "sequences:")
