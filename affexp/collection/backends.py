@@ -11,6 +11,7 @@ import os
 import signal
 import threading
 import time
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
@@ -53,6 +54,11 @@ def _joblib(fn: Callable[[J], R], jobs: Sequence[J], workers: int) -> Iterator[R
     from joblib import Parallel, delayed
 
     _quiet_resource_tracker()
+    # Stopped by Ctrl-C or SIGTERM, joblib warns that the chunks in flight were cancelled
+    # (they are redone when the same command resumes), which would print a second line
+    # after the job's one-line message. Only that warning is silenced.
+    warnings.filterwarnings("ignore", message=r"\d+ tasks which were still being processed by the workers "
+                            r"have been cancelled", category=UserWarning)
     parallel = Parallel(n_jobs=min(workers, len(jobs)), backend="loky", return_as="generator_unordered")
     try:
         yield from parallel(delayed(_in_worker)(fn, job, os.getpid()) for job in jobs)

@@ -7,93 +7,20 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
-
-AFFEXP = Path(sys.executable).with_name("affexp")
-
-
-#: The most memory a job stopped by a bad input may take (peak RSS of the process and the
-#: workers it waited for): a `debug=kinematic` job that learns a model peaks near 600 MB.
-MEMORY_LIMIT_MB = 1000
-
-
-#: Runs a command as its own child and writes the child's peak RSS (kB, ``os.wait4``: the
-#: child and the workers it waited for) to the file named first. Measured from this small
-#: process, not from pytest's: Linux carries the parent's peak RSS into a child across fork
-#: and exec, so a job started by a pytest worker of 1.2 GB "peaks" at 1.2 GB whatever it did.
-#: The job gets SIGKILL when this process dies (PR_SET_PDEATHSIG), so a timeout kills both.
-_MEASURE = """
-import ctypes, os, signal, sys
-peak_file, argv = sys.argv[1], sys.argv[2:]
-pid = os.fork()
-if pid == 0:
-    try:
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)
-        os.execv(argv[0], argv)
-    finally:
-        os._exit(127)
-_, status, usage = os.wait4(pid, 0)
-with open(peak_file, "w") as f:
-    f.write(str(usage.ru_maxrss))
-if os.WIFSIGNALED(status):
-    signal.signal(os.WTERMSIG(status), signal.SIG_DFL)
-    os.kill(os.getpid(), os.WTERMSIG(status))
-sys.exit(os.waitstatus_to_exitcode(status))
-"""
-
-
-def _affexp(args: list[str], cwd: Path, timeout: float = 600, env: dict[str, str] | None = None
-            ) -> subprocess.CompletedProcess:
-    """Run the CLI; the result also carries ``peak_mb``, the peak RSS of the job and the
-    workers it waited for (see ``_MEASURE``)."""
-    env = {**os.environ, "AFFEXP_CACHE": str(cwd / "cache"), **(env or {})}
-    env.pop("MLFLOW_TRACKING_URI", None)
-    cmd = [str(AFFEXP), *args]
-    with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryFile("w+") as out, \
-            tempfile.TemporaryFile("w+") as err:
-        peak_file = Path(tmp) / "peak_kb"
-        proc = subprocess.Popen([sys.executable, "-c", _MEASURE, str(peak_file), *cmd], cwd=cwd, stdout=out,
-                                stderr=err, text=True, env=env)
-        try:
-            proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-            raise subprocess.TimeoutExpired(cmd, timeout) from None
-        out.seek(0)
-        err.seek(0)
-        done = subprocess.CompletedProcess(cmd, proc.returncode, out.read(), err.read())
-        done.peak_mb = int(peak_file.read_text()) / 1024  # type: ignore[attr-defined]
-    return done
-
+from cli_job import AFFEXP, MEMORY_LIMIT_MB, one_line_error, run_affexp
 
 
 def test_a_job_s_peak_memory_is_its_own_not_the_test_process_s(tmp_path):
     """The memory limits below mean something only if a job's peak leaves out pytest's own."""
     ballast = bytearray(1500 * 2**20)
     ballast[::4096] = b"x" * len(range(0, len(ballast), 4096))   # touch every page: 1.5 GB resident
-    out = _affexp(["--help"], tmp_path)
+    out = run_affexp(["--help"], tmp_path)
     del ballast
     assert out.returncode == 0 and "affexp" in out.stdout
     assert 10 < out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
-
-#: Progress lines a stage may print before it meets the problem (affexp/progress.py).
-PROGRESS = ("collect:", "learn:", "plan:", "execute:", "benchmark:", "sequences:")
-
-
-def _one_line_error(out: subprocess.CompletedProcess, *needles: str) -> str:
-    """One ``affexp: error:`` line, last on stderr; before it at most the stages' progress lines."""
-    assert out.returncode != 0, out.stdout[-2000:]
-    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
-    assert lines and "Traceback" not in out.stderr, out.stderr[-3000:]
-    assert lines[-1].startswith("affexp: error: "), out.stderr[-3000:]
-    assert all(ln.startswith(PROGRESS) for ln in lines[:-1]), out.stderr[-3000:]
-    for needle in needles:
-        assert needle in lines[-1], lines[-1]
-    return lines[-1]
 
 
 CONFIG_MISTAKES = [
@@ -135,8 +62,8 @@ CONFIG_MISTAKES = [
 @pytest.mark.parametrize("args,needles", CONFIG_MISTAKES, ids=[a[0].split("=")[0] + "=" + a[0].split("=")[1][:12]
                                                                 for a, _ in CONFIG_MISTAKES])
 def test_config_mistakes_are_one_line_errors_and_write_nothing(tmp_path, args, needles):
-    out = _affexp(["debug=kinematic", *args], tmp_path)
-    _one_line_error(out, *needles)
+    out = run_affexp(["debug=kinematic", *args], tmp_path)
+    one_line_error(out, *needles)
     assert not (tmp_path / "cache").exists()
     assert not list(tmp_path.glob("runs/*.db"))  # no MLflow run was started
     assert out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
@@ -146,7 +73,7 @@ def test_config_mistakes_are_one_line_errors_and_write_nothing(tmp_path, args, n
 def learned(tmp_path_factory):
     """A small dataset and model from the kinematic world, and the folder they were made in."""
     cwd = tmp_path_factory.mktemp("learned")
-    out = _affexp(["debug=kinematic", "stages=[collect,learn]", "recording.enabled=false"], cwd)
+    out = run_affexp(["debug=kinematic", "stages=[collect,learn]", "recording.enabled=false"], cwd)
     assert out.returncode == 0, out.stderr[-3000:]
     dataset = next((cwd / "cache" / "collect").glob("*/manifest.json")).parent
     model = next((cwd / "cache" / "learn").glob("*/model.affexp"))
@@ -159,7 +86,7 @@ def test_a_search_too_deep_for_memory_ends_at_its_budget(learned, tmp_path):
     settings make a model whose trees can grow by as few as two nodes a level (most states
     merge), so the depth asked for is far beyond what 4 MB hold (about 560 nodes)."""
     _, _, model = learned
-    out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", "recording.enabled=false",
+    out = run_affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", "recording.enabled=false",
                    "planner.max_depth=2000", "planner.max_memory_mb=4"], tmp_path, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "Traceback" not in out.stderr
@@ -185,9 +112,9 @@ def _scenario_file(path: Path, objects: str) -> Path:
 def test_bad_scenarios_are_one_line_errors(learned, tmp_path, objects, needle):
     _, _, model = learned
     scen = _scenario_file(tmp_path / "scen.yaml", objects)
-    out = _affexp(["debug=kinematic", "stages=[execute]", f"inputs.model={model}", f"execute.scenarios={scen}"],
+    out = run_affexp(["debug=kinematic", "stages=[execute]", f"inputs.model={model}", f"execute.scenarios={scen}"],
                   tmp_path)
-    line = _one_line_error(out, needle)
+    line = one_line_error(out, needle)
     assert "scen" in line or "object" in line
     assert not list(tmp_path.glob("runs/20*/*/results.jsonl"))
 
@@ -198,8 +125,8 @@ def test_a_truncated_model_file_is_reported_and_left_alone(learned, tmp_path):
     data = model.read_bytes()
     bad.write_bytes(data[: len(data) // 2])
     before = bad.read_bytes()
-    out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={bad}"], tmp_path)
-    _one_line_error(out, "model.affexp")
+    out = run_affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={bad}"], tmp_path)
+    one_line_error(out, "model.affexp")
     assert bad.read_bytes() == before
 
 
@@ -209,14 +136,14 @@ def test_an_altered_model_file_is_reported(learned, tmp_path):
     data = bytearray(model.read_bytes())
     data[-100] ^= 0xFF
     bad.write_bytes(bytes(data))
-    out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={bad}"], tmp_path)
-    _one_line_error(out, "model.affexp")
+    out = run_affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={bad}"], tmp_path)
+    one_line_error(out, "model.affexp")
 
 
 def test_a_model_whose_layout_does_not_match_the_extractor(learned, tmp_path):
     _, _, model = learned
-    out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", "features.grid=[15,15]"], tmp_path)
-    _one_line_error(out, "layout")
+    out = run_affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", "features.grid=[15,15]"], tmp_path)
+    one_line_error(out, "layout")
 
 
 def test_a_truncated_or_altered_dataset_is_reported_by_name(learned, tmp_path):
@@ -225,15 +152,15 @@ def test_a_truncated_or_altered_dataset_is_reported_by_name(learned, tmp_path):
     shutil.copytree(dataset, copy)
     manifest = copy / "manifest.json"
     manifest.write_text(manifest.read_text().replace('"settings"', '"settingz"', 1))
-    out = _affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={copy}"], tmp_path)
-    _one_line_error(out, "manifest.json")
+    out = run_affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={copy}"], tmp_path)
+    one_line_error(out, "manifest.json")
 
     shutil.rmtree(copy)
     shutil.copytree(dataset, copy)
     entities = copy / "store.zarr" / "entities" / "c" / "0" / "0"  # the first block's shard
     entities.write_bytes(entities.read_bytes()[:-100])
-    out = _affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={copy}"], tmp_path)
-    _one_line_error(out, "entities/c/0/0")
+    out = run_affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={copy}"], tmp_path)
+    one_line_error(out, "entities/c/0/0")
 
     shutil.rmtree(copy)
     shutil.copytree(dataset, copy)
@@ -241,8 +168,8 @@ def test_a_truncated_or_altered_dataset_is_reported_by_name(learned, tmp_path):
     data = bytearray(effects.read_bytes())
     data[len(data) // 3] ^= 0xFF  # same size: only the chunk checksums can tell, when learning reads it
     effects.write_bytes(bytes(data))
-    out = _affexp(["debug=kinematic", "stages=[collect,learn]", f"inputs.dataset={copy}"], tmp_path)
-    _one_line_error(out, "effects")
+    out = run_affexp(["debug=kinematic", "stages=[collect,learn]", f"inputs.dataset={copy}"], tmp_path)
+    one_line_error(out, "effects")
 
 
 # ------------------------------------------------------------ scenario files
@@ -290,9 +217,9 @@ def test_bad_scenario_files_are_one_line_errors_naming_file_scenario_and_field(l
     _, _, model = learned
     scen = tmp_path / "scen.yaml"
     scen.write_bytes(content if isinstance(content, bytes) else content.encode())
-    out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", f"execute.scenarios={scen}"],
+    out = run_affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", f"execute.scenarios={scen}"],
                   tmp_path, timeout=120)
-    line = _one_line_error(out, *needles)
+    line = one_line_error(out, *needles)
     assert str(scen) in line
     assert out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
     assert not list(tmp_path.glob("runs/20*/*/results.jsonl"))
@@ -306,8 +233,8 @@ def test_a_goal_file_that_is_a_path_is_not_read(learned, tmp_path):
     scen = tmp_path / "scen.yaml"
     rel = os.path.relpath(outside.with_suffix(""), Path(__import__("affexp.conf").conf.__file__).parent / "goal")
     scen.write_text(_scenario().replace("goal: advance", f"goal: {rel}"))
-    out = _affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", f"execute.scenarios={scen}"], tmp_path)
-    _one_line_error(out, "goal config name", "not a path")
+    out = run_affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", f"execute.scenarios={scen}"], tmp_path)
+    one_line_error(out, "goal config name", "not a path")
 
 
 def test_a_tracking_uri_that_is_no_mlflow_server_is_one_line(tmp_path):
@@ -323,11 +250,11 @@ def test_a_tracking_uri_that_is_no_mlflow_server_is_one_line(tmp_path):
     thread.start()
     try:
         uri = f"http://127.0.0.1:{server.server_address[1]}"
-        out = _affexp(["debug=kinematic", "stages=[collect]", f"tracking.uri={uri}"], tmp_path, timeout=120)
+        out = run_affexp(["debug=kinematic", "stages=[collect]", f"tracking.uri={uri}"], tmp_path, timeout=120)
     finally:
         server.shutdown()
         server.server_close()
-    _one_line_error(out, f"tracking.uri={uri} is not an MLflow tracking store")
+    one_line_error(out, f"tracking.uri={uri} is not an MLflow tracking store")
     assert not (tmp_path / "cache").exists()
 
 
@@ -378,15 +305,15 @@ def test_default_output_folders_and_sweep_folders_are_claimed_not_shared(tmp_pat
 # ------------------------------------------------------- stale, foreign, damaged
 def test_a_dataset_collected_with_other_features_is_refused_naming_the_keys(learned, tmp_path):
     _, dataset, _ = learned
-    out = _affexp(["debug=kinematic", "stages=[collect,learn]", f"inputs.dataset={dataset}", "features.smooth=1"],
+    out = run_affexp(["debug=kinematic", "stages=[collect,learn]", f"inputs.dataset={dataset}", "features.smooth=1"],
                   tmp_path)
-    _one_line_error(out, f"inputs.dataset={dataset} was collected with features.smooth=5 (this job: 1)")
-    out = _affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={dataset}", "simulator.scanner.rows=60"],
+    one_line_error(out, f"inputs.dataset={dataset} was collected with features.smooth=5 (this job: 1)")
+    out = run_affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={dataset}", "simulator.scanner.rows=60"],
                   tmp_path)
-    _one_line_error(out, "simulator.scanner.rows=90 (this job: 60)")
-    out = _affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={dataset}", "collect/sampler=single_object"],
+    one_line_error(out, "simulator.scanner.rows=90 (this job: 60)")
+    out = run_affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={dataset}", "collect/sampler=single_object"],
                   tmp_path)
-    _one_line_error(out, "sampler.name=coverage (this job: single_object)", "more")
+    one_line_error(out, "sampler.name=coverage (this job: single_object)", "more")
 
 
 def _shard(root: Path, name: str) -> Path:
@@ -395,7 +322,7 @@ def _shard(root: Path, name: str) -> Path:
 
 def test_a_damaged_cached_dataset_and_model_are_recomputed_not_reported_forever(tmp_path):
     args = ["debug=kinematic", "stages=[collect,learn]", "recording.enabled=false"]
-    first = _affexp(args, tmp_path)
+    first = run_affexp(args, tmp_path)
     assert first.returncode == 0, first.stderr[-3000:]
     dataset = next((tmp_path / "cache" / "collect").glob("*/manifest.json")).parent
     model = next((tmp_path / "cache" / "learn").glob("*/model.affexp"))
@@ -406,19 +333,19 @@ def test_a_damaged_cached_dataset_and_model_are_recomputed_not_reported_forever(
     data[len(data) // 2] ^= 0x55
     shard.write_bytes(bytes(data))
     model.write_bytes(model.read_bytes()[:-200])  # a truncated model inside a complete learn folder
-    again = _affexp(args, tmp_path)
+    again = run_affexp(args, tmp_path)
     assert again.returncode == 0, again.stderr[-3000:]
     assert "the cached dataset is damaged" in again.stderr and "entities/c/" in again.stderr
     assert "the cached model is damaged" in again.stderr
     assert [ln.split()[1] for ln in again.stdout.splitlines() if ln.startswith(("dataset ", "model "))] == hashes
-    third = _affexp(args, tmp_path)  # and now it is simply loaded
+    third = run_affexp(args, tmp_path)  # and now it is simply loaded
     assert third.returncode == 0 and "is damaged" not in third.stderr, third.stderr[-3000:]
 
 
 def test_a_config_error_inside_a_stage_leaves_no_run_and_no_cache_folder(tmp_path):
     """The feature grid must divide the scan: only the extractor can tell, inside collect."""
-    out = _affexp(["debug=kinematic", "stages=[collect,learn]", "features.grid=[7,7]"], tmp_path)
-    _one_line_error(out, "features.grid=[7, 7]")
+    out = run_affexp(["debug=kinematic", "stages=[collect,learn]", "features.grid=[7,7]"], tmp_path)
+    one_line_error(out, "features.grid=[7, 7]")
     assert not list((tmp_path / "cache").glob("*/*"))
     from mlflow.entities import ViewType
     from mlflow.tracking import MlflowClient

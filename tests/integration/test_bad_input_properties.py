@@ -28,7 +28,7 @@ from affexp.cli import explain_hydra_error
 from affexp.errors import AffexpError
 from affexp.pipeline import validate_config
 
-from test_bad_input import MEMORY_LIMIT_MB, _affexp, _one_line_error
+from cli_job import MEMORY_LIMIT_MB, one_line_error, run_affexp
 
 #: The most a rejected (or accepted) input may add to the peak RSS while it is checked, in-process.
 CHECK_MEMORY_MB = 64
@@ -265,7 +265,7 @@ def test_generated_overrides_pass_or_stop_in_one_line(hydra_config, values):
 @pytest.fixture(scope="module")
 def model(tmp_path_factory):
     cwd = tmp_path_factory.mktemp("model")
-    out = _affexp(["debug=kinematic", "stages=[collect,learn]", "recording.enabled=false"], cwd)
+    out = run_affexp(["debug=kinematic", "stages=[collect,learn]", "recording.enabled=false"], cwd)
     assert out.returncode == 0, out.stderr[-3000:]
     return next((cwd / "cache" / "learn").glob("*/model.affexp"))
 
@@ -290,7 +290,7 @@ def test_the_command_runs_with_a_results_line_per_scenario_or_stops_in_one_line(
     cwd = tmp_path_factory.mktemp("cli")
     scen = cwd / "scen.yaml"
     scen.write_bytes(content)
-    out = _affexp(["debug=kinematic", "stages=[execute]", f"inputs.model={model}", "recording.enabled=false",
+    out = run_affexp(["debug=kinematic", "stages=[execute]", f"inputs.model={model}", "recording.enabled=false",
                    f"execute.scenarios={scen}", *extra], cwd, timeout=300)
     assert out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
     assert "Traceback" not in out.stderr, out.stderr[-3000:]
@@ -302,6 +302,6 @@ def test_the_command_runs_with_a_results_line_per_scenario_or_stops_in_one_line(
         assert [json.loads(ln)["name"] for ln in lines] == [s["name"] for s in parsed["scenarios"]]
     else:
         assert out.returncode == 2, out.stderr[-3000:]
-        _one_line_error(out)
+        one_line_error(out)
     if valid is not None:
         assert out.returncode == 0, out.stderr[-3000:]
