@@ -19,6 +19,7 @@ results starts with them.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -94,13 +95,7 @@ class LookAround:
 
 def _sum_per_depth(lists: Iterable[Sequence[int]]) -> list[int]:
     """Element-wise sum of per-depth node counts of different lengths."""
-    total: list[int] = []
-    for counts in lists:
-        for depth, n in enumerate(counts):
-            if depth == len(total):
-                total.append(0)
-            total[depth] += int(n)
-    return total
+    return [sum(int(n) for n in depth) for depth in itertools.zip_longest(*lists, fillvalue=0)]
 
 
 #: The turn that undoes each turn.

@@ -42,7 +42,7 @@ sys.exit(os.waitstatus_to_exitcode(status))
 
 
 def run_affexp(args: list[str], cwd: Path, timeout: float = 600, env: dict[str, str] | None = None
-            ) -> subprocess.CompletedProcess:
+               ) -> subprocess.CompletedProcess:
     """Run the CLI; the result also carries ``peak_mb``, the peak RSS of the job and the
     workers it waited for (see ``_MEASURE``)."""
     env = {**os.environ, "AFFEXP_CACHE": str(cwd / "cache"), **(env or {})}

@@ -15,8 +15,7 @@ from cli_job import AFFEXP, MEMORY_LIMIT_MB, one_line_error, run_affexp
 
 def test_a_job_s_peak_memory_is_its_own_not_the_test_process_s(tmp_path):
     """The memory limits below mean something only if a job's peak leaves out pytest's own."""
-    ballast = bytearray(1500 * 2**20)
-    ballast[::4096] = b"x" * len(range(0, len(ballast), 4096))   # touch every page: 1.5 GB resident
+    ballast = b"x" * (1500 * 2**20)   # every page written: 1.5 GB resident in this process
     out = run_affexp(["--help"], tmp_path)
     del ballast
     assert out.returncode == 0 and "affexp" in out.stdout
@@ -87,7 +86,7 @@ def test_a_search_too_deep_for_memory_ends_at_its_budget(learned, tmp_path):
     merge), so the depth asked for is far beyond what 4 MB hold (about 560 nodes)."""
     _, _, model = learned
     out = run_affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", "recording.enabled=false",
-                   "planner.max_depth=2000", "planner.max_memory_mb=4"], tmp_path, timeout=300)
+                     "planner.max_depth=2000", "planner.max_memory_mb=4"], tmp_path, timeout=300)
     assert out.returncode == 0, out.stderr[-3000:]
     assert "Traceback" not in out.stderr
     results = next(ln.split(": ", 1)[1] for ln in out.stdout.splitlines() if ln.startswith("results: "))
@@ -113,7 +112,7 @@ def test_bad_scenarios_are_one_line_errors(learned, tmp_path, objects, needle):
     _, _, model = learned
     scen = _scenario_file(tmp_path / "scen.yaml", objects)
     out = run_affexp(["debug=kinematic", "stages=[execute]", f"inputs.model={model}", f"execute.scenarios={scen}"],
-                  tmp_path)
+                     tmp_path)
     line = one_line_error(out, needle)
     assert "scen" in line or "object" in line
     assert not list(tmp_path.glob("runs/20*/*/results.jsonl"))
@@ -218,7 +217,7 @@ def test_bad_scenario_files_are_one_line_errors_naming_file_scenario_and_field(l
     scen = tmp_path / "scen.yaml"
     scen.write_bytes(content if isinstance(content, bytes) else content.encode())
     out = run_affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", f"execute.scenarios={scen}"],
-                  tmp_path, timeout=120)
+                     tmp_path, timeout=120)
     line = one_line_error(out, *needles)
     assert str(scen) in line
     assert out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
@@ -233,7 +232,8 @@ def test_a_goal_file_that_is_a_path_is_not_read(learned, tmp_path):
     scen = tmp_path / "scen.yaml"
     rel = os.path.relpath(outside.with_suffix(""), Path(__import__("affexp.conf").conf.__file__).parent / "goal")
     scen.write_text(_scenario().replace("goal: advance", f"goal: {rel}"))
-    out = run_affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", f"execute.scenarios={scen}"], tmp_path)
+    out = run_affexp(["debug=kinematic", "stages=[plan]", f"inputs.model={model}", f"execute.scenarios={scen}"],
+                     tmp_path)
     one_line_error(out, "goal config name", "not a path")
 
 
@@ -306,13 +306,13 @@ def test_default_output_folders_and_sweep_folders_are_claimed_not_shared(tmp_pat
 def test_a_dataset_collected_with_other_features_is_refused_naming_the_keys(learned, tmp_path):
     _, dataset, _ = learned
     out = run_affexp(["debug=kinematic", "stages=[collect,learn]", f"inputs.dataset={dataset}", "features.smooth=1"],
-                  tmp_path)
+                     tmp_path)
     one_line_error(out, f"inputs.dataset={dataset} was collected with features.smooth=5 (this job: 1)")
     out = run_affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={dataset}", "simulator.scanner.rows=60"],
-                  tmp_path)
+                     tmp_path)
     one_line_error(out, "simulator.scanner.rows=90 (this job: 60)")
-    out = run_affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={dataset}", "collect/sampler=single_object"],
-                  tmp_path)
+    out = run_affexp(["debug=kinematic", "stages=[collect]", f"inputs.dataset={dataset}",
+                      "collect/sampler=single_object"], tmp_path)
     one_line_error(out, "sampler.name=coverage (this job: single_object)", "more")
 
 

@@ -291,7 +291,7 @@ def test_the_command_runs_with_a_results_line_per_scenario_or_stops_in_one_line(
     scen = cwd / "scen.yaml"
     scen.write_bytes(content)
     out = run_affexp(["debug=kinematic", "stages=[execute]", f"inputs.model={model}", "recording.enabled=false",
-                   f"execute.scenarios={scen}", *extra], cwd, timeout=300)
+                     f"execute.scenarios={scen}", *extra], cwd, timeout=300)
     assert out.peak_mb < MEMORY_LIMIT_MB, out.peak_mb
     assert "Traceback" not in out.stderr, out.stderr[-3000:]
     if out.returncode == 0:
