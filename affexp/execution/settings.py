@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fnmatch
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -18,6 +19,8 @@ class ExecuteSettings:
     """See ``conf/execute/default.yaml`` for what each value means and why it is the default."""
 
     scenarios: str = "sample_plans"
+    #: Only the scenarios whose name matches one of these patterns (fnmatch); empty: all.
+    select: tuple[str, ...] = ()
     monitor: str = "next"
     #: One slack for every goal, or a slack per goal name (goals not named: 0).
     monitor_slack: float | Mapping[str, float] = 0.0
@@ -39,8 +42,11 @@ class ExecuteSettings:
         extra = set(d) - known
         if extra:
             raise ConfigError(f"unknown execute key(s) {sorted(extra)}; known: {sorted(known)}")
-        if isinstance(d.get("look_around"), (list, tuple)):
-            d["look_around"] = tuple(str(a) for a in d["look_around"])
+        for key in ("look_around", "select"):
+            if isinstance(d.get(key), (list, tuple)):
+                d[key] = tuple(str(a) for a in d[key])
+            elif isinstance(d.get(key), str) and key == "select":
+                d[key] = (d[key],)
         s = cls(**d)
         if not isinstance(s.scenarios, str) or not s.scenarios:
             raise ConfigError(f"execute.scenarios must be a file name, a path or a generator name, got {s.scenarios!r}")
@@ -57,6 +63,9 @@ class ExecuteSettings:
                 raise ConfigError(f"execute.{key} must be true or false, got {getattr(s, key)!r}")
         if isinstance(s.max_replans, bool) or not isinstance(s.max_replans, int) or s.max_replans < 0:
             raise ConfigError(f"execute.max_replans must be an integer >= 0, got {s.max_replans!r}")
+        if not isinstance(s.select, tuple) or not all(s.select):
+            raise ConfigError(f"execute.select must be a list of scenario names or patterns, e.g. "
+                              f"execute.select='[lift/pos-*,stack/neg-003]', got {s.select!r}")
         _check_looks(s.look_around)
         m = s.look_max_actions
         if m is not None and (isinstance(m, bool) or not isinstance(m, int) or m < 1):
@@ -74,15 +83,28 @@ class ExecuteSettings:
                                   f"available goals: {', '.join(sorted(set(goals)))}")
 
 
-#: What a look may be made of: turning in place.
-LOOK_ACTIONS: tuple[str, ...] = ("turn-left", "turn-right")
+#: What a look may be made of: turning in place, or moving on to look from further ahead.
+LOOK_ACTIONS: tuple[str, ...] = ("turn-left", "turn-right", "move-forward")
 
 
 def _check_looks(looks: Any) -> None:
     example = "e.g. execute.look_around=[turn-left,turn-right+turn-right]"
     if not isinstance(looks, tuple):
-        raise ConfigError(f"execute.look_around must be a list of turns ({example}), got {looks!r}")
+        raise ConfigError(f"execute.look_around must be a list of looks ({example}), got {looks!r}")
     for look in looks:
         if any(a not in LOOK_ACTIONS for a in look.split(SEPARATOR)):
-            raise ConfigError(f"execute.look_around: {look!r} is not a turn; a look is {' or '.join(LOOK_ACTIONS)}, "
+            raise ConfigError(f"execute.look_around: {look!r} is not a look; a look is {' or '.join(LOOK_ACTIONS)}, "
                               f"or several joined by '{SEPARATOR}' ({example})")
+
+
+def selected(names: list[str], patterns: tuple[str, ...]) -> list[int]:
+    """The indices of the scenarios ``execute.select`` keeps (all when it is empty); a
+    pattern that matches no scenario is an error naming some that exist."""
+    if not patterns:
+        return list(range(len(names)))
+    unmatched = [p for p in patterns if not any(fnmatch.fnmatchcase(n, p) for n in names)]
+    if unmatched:
+        shown = ", ".join(names[:4]) + (", ..." if len(names) > 4 else "")
+        raise ConfigError(f"execute.select: {', '.join(map(repr, unmatched))} matches no scenario; "
+                          f"the {len(names)} scenarios are named like {shown}")
+    return [i for i, n in enumerate(names) if any(fnmatch.fnmatchcase(n, p) for p in patterns)]

@@ -34,7 +34,7 @@ from affexp.execution.report import (format_results_table, grid_figure, is_grid,
                                      scenarios_figure, step_metrics, summary_metrics)
 from affexp.execution.results import build_result, write_results
 from affexp.execution.scenarios import Scenario, load_scenarios
-from affexp.execution.settings import ExecuteSettings
+from affexp.execution.settings import ExecuteSettings, selected
 from affexp.planning.goals import Goal
 from affexp.progress import Progress
 from affexp.recording import Recorder
@@ -95,6 +95,10 @@ def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker |
     tracker = tracker or Tracker.disabled()
     settings = ExecuteSettings.from_config(_node(cfg, "execute"))
     scenarios = load_scenarios(settings.scenarios, settings.generators, _context(cfg))
+    # execute.select keeps a scenario's index, so its simulator seed and results are those
+    # of a run over the whole set
+    chosen = selected([s.name for s in scenarios], settings.select)
+    scenarios = [scenarios[i] for i in chosen]
     goals = _Goals(cfg, scenarios)
     settings.check_slack_goals([*available_goals(), *goals.names])
     sim_cfg = _node(cfg, "simulator")
@@ -108,7 +112,7 @@ def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker |
         run = _Run(cfg, model, sim, settings, goals, robot, rec, execute)
         results = []
         with progress:
-            for i, (s, g) in enumerate(zip(scenarios, goals.names)):
+            for i, s, g in zip(chosen, scenarios, goals.names):
                 progress.note(f"scenario {i} {s.name}: planning")
                 results.append(run.scenario(i, s, g))
                 progress.update(1, f"scenario {i} {s.name}: {_verdict_text(results[-1])}")

@@ -5,6 +5,12 @@
 # .yaml), a path to a YAML/JSON scenario file, or a generator name (its parameters are
 # under generators.<name> below). The thesis' sample plans of figures 7.2/7.3 by default.
 scenarios: sample_plans
+# Only the scenarios whose name matches one of these patterns (fnmatch globs, e.g.
+# execute.select='[lift/pos-*,stack/neg-003]'); empty: all of them. A scenario keeps its
+# index in the whole set, so its simulator seed, and with it its result, is the one a run
+# over the whole set gives: a few scenes can be run again, or a change measured on the
+# scenes it can affect.
+select: []
 
 # Monitoring (7.4.2). "next": after each action compare the effect id now predicted for
 # the next planned action with the one predicted at planning time - the thesis' method.
@@ -30,8 +36,8 @@ replan: false
 # finds nothing lets the robot go on with the plan it had.
 max_replans: 2
 
-# Turn to look when no plan is found (affexp/execution/looking.py): the turns to make one
-# by one, planning again from each new view (an effect goal counts the turns made), until
+# Turn to look when no plan is found (affexp/execution/looking.py): the looks to make one
+# by one, turns or moves (move-forward: look from further ahead), planning again from each new view (an effect goal counts the turns made), until
 # a search finds a plan. The scanner sees 180 degrees from 20 cm ahead of the body's
 # centre, so an object beside the robot is at the edge of the view or beyond it, and no
 # plan can be read off that scan. E.g. [turn-left, turn-right+turn-right]: look 45 degrees

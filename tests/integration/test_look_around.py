@@ -136,8 +136,8 @@ def test_a_bad_look_limit_is_a_config_error(key, value):
         ExecuteSettings.from_config({"look_around": ["turn-left"], key: value})
 
 
-@pytest.mark.parametrize("looks", ["[lift]", "[turn-left+move-forward]", "turn-left"])
-def test_a_look_that_is_not_a_turn_is_a_config_error(kinematic, tmp_path, looks):
+@pytest.mark.parametrize("looks", ["[lift]", "[turn-left+lift]", "turn-left"])
+def test_a_look_that_is_not_a_turn_or_move_is_a_config_error(kinematic, tmp_path, looks):
     _, model = kinematic
     c = compose_cfg([*KINEMATIC, f"execute.look_around={looks}"])
     with pytest.raises(ConfigError, match="execute.look_around"):
