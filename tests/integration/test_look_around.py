@@ -106,6 +106,35 @@ def test_no_plan_after_every_look_is_no_plan(scripted):
                                 "stopped": ""}
 
 
+class Odometer(RotationCounter):
+    """Predicts each move-forward's 40 cm exactly, and nothing for the other actions."""
+
+    def __init__(self, layout):
+        super().__init__(layout)
+        self.t = layout.index("encoder.translation")
+
+    def predict_action(self, action, entities):
+        e = np.atleast_2d(entities)
+        eff = np.zeros_like(e, dtype=np.float64)
+        eff[:, self.t] = 0.4 if action == "move-forward" else 0.0
+        return np.floor((e[:, self.t] + eff[:, self.t]) / 0.4 + 0.5).astype(int), eff
+
+
+def test_a_look_may_move_forward_and_the_goal_counts_the_distance_driven(scripted):
+    sim, ext, _, gt, e0 = scripted
+    model = Odometer(ext.layout_)
+    ahead = {"name": "ahead", "effect": [{"feature": "encoder.translation", "target": 0.8, "tolerance": 0.1}]}
+    search = make_replanner(model, ahead, {"name": "bfs", "max_depth": 1})
+    assert not search(e0, np.zeros_like(e0)).found          # two moves: beyond depth 1
+    executor = Executor(sim, ext, model, "next")
+    looked, _ = look_around(executor, search, e0, ["move-forward"])
+    assert looked.actions == ["move-forward"] and looked.search.actions == ["move-forward"]
+    result = executor.run(looked.search, looked.entity, gt, goal=looked.goal(Goal.from_config(ahead, model.layout)),
+                          done=looked.steps)
+    assert result.execution.actions == ("move-forward",) * 2
+    assert result.execution.final.robot_pose[0] == pytest.approx(0.8, abs=0.05)   # by ground truth
+
+
 @pytest.mark.parametrize("max_actions, found", [(None, True), (2, True), (1, False)])
 def test_a_plan_after_a_look_longer_than_the_limit_is_turned_down(scripted, max_actions, found):
     sim, ext, model, gt, e0 = scripted
