@@ -32,6 +32,8 @@ class ExecuteSettings:
     look_max_actions: int | None = None
     #: ... and only if it does not start by undoing the last look's turn.
     look_skip_undo: bool = False
+    #: The goals for which a look may move forward (None: every goal); others skip such looks.
+    look_forward_goals: tuple[str, ...] | None = None
     record: bool = True
     generators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
@@ -42,10 +44,10 @@ class ExecuteSettings:
         extra = set(d) - known
         if extra:
             raise ConfigError(f"unknown execute key(s) {sorted(extra)}; known: {sorted(known)}")
-        for key in ("look_around", "select"):
+        for key in ("look_around", "select", "look_forward_goals"):
             if isinstance(d.get(key), (list, tuple)):
                 d[key] = tuple(str(a) for a in d[key])
-            elif isinstance(d.get(key), str) and key == "select":
+            elif isinstance(d.get(key), str) and key != "look_around":
                 d[key] = (d[key],)
         s = cls(**d)
         if not isinstance(s.scenarios, str) or not s.scenarios:
@@ -67,6 +69,10 @@ class ExecuteSettings:
             raise ConfigError(f"execute.select must be a list of scenario names or patterns, e.g. "
                               f"execute.select='[lift/pos-*,stack/neg-003]', got {s.select!r}")
         _check_looks(s.look_around)
+        if s.look_forward_goals is not None and not (isinstance(s.look_forward_goals, tuple)
+                                                     and all(s.look_forward_goals)):
+            raise ConfigError(f"execute.look_forward_goals must be a list of goal names or null (every goal), "
+                              f"got {s.look_forward_goals!r}")
         m = s.look_max_actions
         if m is not None and (isinstance(m, bool) or not isinstance(m, int) or m < 1):
             raise ConfigError(f"execute.look_max_actions must be an integer >= 1 or null (no limit), got {m!r}")
@@ -75,12 +81,21 @@ class ExecuteSettings:
         return s
 
     def check_slack_goals(self, goals: list[str]) -> None:
-        """A slack given per goal names goals that exist (a typo would silently mean 0)."""
-        if isinstance(self.monitor_slack, Mapping):
-            unknown = sorted(set(self.monitor_slack) - set(goals))
+        """Settings given per goal name goals that exist (a typo would silently mean 0, or no look)."""
+        named = {"monitor_slack": self.monitor_slack if isinstance(self.monitor_slack, Mapping) else (),
+                 "look_forward_goals": self.look_forward_goals or ()}
+        for key, names in named.items():
+            unknown = sorted(set(names) - set(goals))
             if unknown:
-                raise ConfigError(f"execute.monitor_slack names unknown goal(s) {unknown}; "
+                raise ConfigError(f"execute.{key} names unknown goal(s) {unknown}; "
                                   f"available goals: {', '.join(sorted(set(goals)))}")
+
+    def looks_for(self, goal: str) -> tuple[str, ...]:
+        """The looks made for ``goal``: ``look_around`` without the looks that move forward
+        when ``look_forward_goals`` does not name the goal."""
+        if self.look_forward_goals is None or goal in self.look_forward_goals:
+            return self.look_around
+        return tuple(look for look in self.look_around if "move-forward" not in look.split(SEPARATOR))
 
 
 #: What a look may be made of: turning in place, or moving on to look from further ahead.

@@ -169,9 +169,10 @@ class _Run:
         target = Goal.from_config(goal_cfg, self.model.layout)
         # What is run: the plan from where the robot stands, or after looking around for one.
         run_plan, run_entity, run_goal, looked, shown = plan, entity, target, None, plan
-        if self.execute and not plan.found and self.settings.look_around:
+        looks = self.settings.looks_for(goal)
+        if self.execute and not plan.found and looks:
             search = make_replanner(self.model, goal_cfg, self.planner_cfg)
-            looked, perceived = look_around(self.executor, search, entity, self.settings.look_around,
+            looked, perceived = look_around(self.executor, search, entity, looks,
                                             max_actions=self.settings.look_max_actions,
                                             skip_undo=self.settings.look_skip_undo)
             shown = looked.plan(plan, perceived)

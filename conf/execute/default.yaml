@@ -53,6 +53,11 @@ look_around: []
 # plans that reached a goal 1-3 (docs/science.md, "Turning to look").
 look_max_actions: null
 look_skip_undo: false
+# The goals for which a look may move forward (null: every goal); for the others the looks
+# that move are skipped (a move with a loaded crane pushes a sphere under the magnet
+# away, and a drop planned after it is then a stack more often than it is one:
+# docs/science.md, "Looking from further ahead").
+look_forward_goals: null
 
 # Log executions to the job's rerun recording: robot and object motion on the sim_time
 # timeline (scenarios one after another), planned vs observed effect per step on the

@@ -191,3 +191,15 @@ def test_evaluate_writes_the_looks_and_starts_plan_and_execution_with_them(kinem
     (off,) = evaluate(compose_cfg([*KINEMATIC, f"execute.scenarios={f}", "execute.look_around=[]"]), model,
                       tmp_path / "off", execute=True)["results"]
     assert off["looks"] is None and not off["plan_found"]
+
+
+def test_looks_that_move_are_skipped_for_goals_not_in_look_forward_goals(kinematic, tmp_path):
+    _, model = kinematic
+    # nothing to approach and nothing to stack on: no plan from the start, so the robot looks
+    f = scenario_file(tmp_path, [{"name": "approach", "goal": "approach", "scene": CLEAR},
+                                 {"name": "stack", "goal": "stack", "scene": CLEAR}])
+    c = compose_cfg([*KINEMATIC, f"execute.scenarios={f}", "execute.look_around=[move-forward,turn-left]",
+                     "execute.look_forward_goals=[approach]"])
+    approach, stack = evaluate(c, model, tmp_path, execute=True)["results"]
+    assert approach["looks"]["actions"][0] == "move-forward"
+    assert stack["looks"]["actions"] == ["turn-left"]

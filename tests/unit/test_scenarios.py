@@ -121,6 +121,19 @@ def test_execute_settings_checked():
         ExecuteSettings.from_config({"monitor_slack": {"stak": 0.1}}).check_slack_goals(["advance", "approach"])
 
 
+def test_looks_that_move_forward_are_made_only_for_the_goals_named():
+    looks = ["turn-left", "turn-right+turn-right", "turn-left+move-forward", "move-forward"]
+    every = ExecuteSettings.from_config({"look_around": looks})
+    assert every.looks_for("stack") == tuple(looks)
+    some = ExecuteSettings.from_config({"look_around": looks, "look_forward_goals": ["lift"]})
+    assert some.looks_for("lift") == tuple(looks)
+    assert some.looks_for("stack") == ("turn-left", "turn-right+turn-right")
+    with pytest.raises(ConfigError, match=r"execute.look_forward_goals names unknown goal\(s\) \['lfit'\]"):
+        ExecuteSettings.from_config({"look_forward_goals": ["lfit"]}).check_slack_goals(["lift", "stack"])
+    with pytest.raises(ConfigError, match="execute.look_forward_goals must be a list of goal names"):
+        ExecuteSettings.from_config({"look_forward_goals": [""]})
+
+
 def test_results_file_checks(tmp_path):
     line = {k: None for k in FIELDS} | {"schema": 1}
     p = write_results(tmp_path / "results.jsonl", [line, line])
