@@ -32,7 +32,7 @@ class ExecuteSettings:
     look_max_actions: int | None = None
     #: ... and only if it does not start by undoing the last look's turn.
     look_skip_undo: bool = False
-    #: The goals for which a look may move forward (None: every goal); others skip such looks.
+    #: The goals for which a look may move forward (None: every goal); others stop before such a look.
     look_forward_goals: tuple[str, ...] | None = None
     record: bool = True
     generators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
@@ -91,11 +91,13 @@ class ExecuteSettings:
                                   f"available goals: {', '.join(sorted(set(goals)))}")
 
     def looks_for(self, goal: str) -> tuple[str, ...]:
-        """The looks made for ``goal``: ``look_around`` without the looks that move forward
-        when ``look_forward_goals`` does not name the goal."""
+        """The looks made for ``goal``: ``look_around``, or, when ``look_forward_goals`` does
+        not name the goal, the looks before the first that moves forward (those after it
+        look from where the move would have brought the robot)."""
         if self.look_forward_goals is None or goal in self.look_forward_goals:
             return self.look_around
-        return tuple(look for look in self.look_around if "move-forward" not in look.split(SEPARATOR))
+        moves = [i for i, look in enumerate(self.look_around) if "move-forward" in look.split(SEPARATOR)]
+        return self.look_around[:moves[0]] if moves else self.look_around
 
 
 #: What a look may be made of: turning in place, or moving on to look from further ahead.

@@ -54,7 +54,7 @@ look_around: []
 look_max_actions: null
 look_skip_undo: false
 # The goals for which a look may move forward (null: every goal); for the others the looks
-# that move are skipped (a move with a loaded crane pushes a sphere under the magnet
+# end before the first one that moves (a move with a loaded crane pushes a sphere under the magnet
 # away, and a drop planned after it is then a stack more often than it is one:
 # docs/science.md, "Looking from further ahead").
 look_forward_goals: null

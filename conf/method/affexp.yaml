@@ -82,7 +82,15 @@ execute:
   # (2026-12-24): development success 76.3 -> 82.5 %, right decisions 80.4 -> 85.1 % (every
   # seed up); held-out 70.5 -> 80.5 %, right decisions 75.0 -> 82.7 %; negatives with a plan
   # unchanged on both sets (docs/science.md, "Turning to look when no plan is found").
-  look_around: [turn-left, turn-right+turn-right]
+  # When neither view has a plan either, face ahead again, move forward and look there the
+  # same way (2026-12-25): the witnesses that move before they turn ("move-forward turn-left
+  # lift") are then one turn from the goal. Development right decisions 85.1 -> 87.8 %,
+  # held-out 82.7 -> 85.9 %, lift 79 -> 89 %, negatives with a plan unchanged - but not for
+  # stack: a move with a loaded crane pushes a sphere under the magnet away, and the drops
+  # planned after it took the held-out stack negatives with a plan from 18 to 35 %, so stack
+  # stops before the move (docs/science.md, "Looking from further ahead").
+  look_around: [turn-left, turn-right+turn-right, turn-left+move-forward, turn-left, turn-right+turn-right]
+  look_forward_goals: [advance, approach, lift]
   look_max_actions: 3
   look_skip_undo: true
   # A miss of the goal up to this many of its scales is no failure, after the last step

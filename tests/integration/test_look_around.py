@@ -193,7 +193,7 @@ def test_evaluate_writes_the_looks_and_starts_plan_and_execution_with_them(kinem
     assert off["looks"] is None and not off["plan_found"]
 
 
-def test_looks_that_move_are_skipped_for_goals_not_in_look_forward_goals(kinematic, tmp_path):
+def test_looks_stop_before_a_move_for_goals_not_in_look_forward_goals(kinematic, tmp_path):
     _, model = kinematic
     # nothing to approach and nothing to stack on: no plan from the start, so the robot looks
     f = scenario_file(tmp_path, [{"name": "approach", "goal": "approach", "scene": CLEAR},
@@ -202,4 +202,4 @@ def test_looks_that_move_are_skipped_for_goals_not_in_look_forward_goals(kinemat
                      "execute.look_forward_goals=[approach]"])
     approach, stack = evaluate(c, model, tmp_path, execute=True)["results"]
     assert approach["looks"]["actions"][0] == "move-forward"
-    assert stack["looks"]["actions"] == ["turn-left"]
+    assert stack["looks"] is None   # the looks stop before the first that moves: here, before any

@@ -122,7 +122,7 @@ def test_execute_settings_checked():
 
 
 def test_looks_that_move_forward_are_made_only_for_the_goals_named():
-    looks = ["turn-left", "turn-right+turn-right", "turn-left+move-forward", "move-forward"]
+    looks = ["turn-left", "turn-right+turn-right", "turn-left+move-forward", "turn-left", "move-forward"]
     every = ExecuteSettings.from_config({"look_around": looks})
     assert every.looks_for("stack") == tuple(looks)
     some = ExecuteSettings.from_config({"look_around": looks, "look_forward_goals": ["lift"]})
