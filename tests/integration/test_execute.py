@@ -18,6 +18,7 @@ from omegaconf import OmegaConf
 from affexp import registry
 from affexp.errors import DataError
 from affexp.execution.executor import Executor
+from affexp.execution.looking import LOOK
 from affexp.execution.outcomes import SuccessCriteria, judge
 from affexp.execution.replanning import make_replanner
 from affexp.execution.results import ADDED_FIELDS, FIELDS, read_results
@@ -250,7 +251,8 @@ def test_evaluate_sample_plans_writes_every_field_and_logs(kinematic, tmp_path):
         assert len(r["predicted"]) == len(r["plan"])
         assert r["executed"] == r["plan_found"]
         assert len(r["monitor"]) == len(r["executed_actions"]) == len(r["trajectory"]) - 1
-        assert set(r["monitor"]) <= {"ok", "failed"}
+        looked = len(looks["actions"]) if looks is not None and r["executed"] else 0
+        assert r["monitor"][:looked] == [LOOK] * looked and set(r["monitor"][looked:]) <= {"ok", "failed"}
         assert (r["success"] is None) == (not r["executed"])
         fs = r["final_state"]
         assert {"x", "y", "yaw"} == set(fs["robot"]) and {"held", "touched", "objects"} <= set(fs)
