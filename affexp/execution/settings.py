@@ -80,7 +80,7 @@ class ExecuteSettings:
             raise ConfigError("execute.generators must map generator names to their parameters")
         return s
 
-    def check_slack_goals(self, goals: list[str]) -> None:
+    def check_goal_names(self, goals: list[str]) -> None:
         """Settings given per goal name goals that exist (a typo would silently mean 0, or no look)."""
         named = {"monitor_slack": self.monitor_slack if isinstance(self.monitor_slack, Mapping) else (),
                  "look_forward_goals": self.look_forward_goals or ()}

@@ -100,7 +100,7 @@ def evaluate(cfg: Any, model: Any, output_dir: str | Path, *, tracker: Tracker |
     chosen = selected([s.name for s in scenarios], settings.select)
     scenarios = [scenarios[i] for i in chosen]
     goals = _Goals(cfg, scenarios)
-    settings.check_slack_goals([*available_goals(), *goals.names])
+    settings.check_goal_names([*available_goals(), *goals.names])
     sim_cfg = _node(cfg, "simulator")
     robot = RobotSpec.from_config(_plain(sim_cfg.get("robot")) or None)
     stage = "execute" if execute else "plan"

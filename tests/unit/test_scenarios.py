@@ -116,9 +116,9 @@ def test_execute_settings_checked():
         with pytest.raises(ConfigError, match=match):
             ExecuteSettings.from_config(bad)
     per_goal = ExecuteSettings.from_config({"monitor_slack": {"approach": 0.1, "stack": 0}})
-    per_goal.check_slack_goals(["advance", "approach", "lift", "stack"])
+    per_goal.check_goal_names(["advance", "approach", "lift", "stack"])
     with pytest.raises(ConfigError, match=r"unknown goal\(s\) \['stak'\]; available goals: advance, approach"):
-        ExecuteSettings.from_config({"monitor_slack": {"stak": 0.1}}).check_slack_goals(["advance", "approach"])
+        ExecuteSettings.from_config({"monitor_slack": {"stak": 0.1}}).check_goal_names(["advance", "approach"])
 
 
 def test_looks_that_move_forward_are_made_only_for_the_goals_named():
@@ -129,7 +129,7 @@ def test_looks_that_move_forward_are_made_only_for_the_goals_named():
     assert some.looks_for("lift") == tuple(looks)
     assert some.looks_for("stack") == ("turn-left", "turn-right+turn-right")
     with pytest.raises(ConfigError, match=r"execute.look_forward_goals names unknown goal\(s\) \['lfit'\]"):
-        ExecuteSettings.from_config({"look_forward_goals": ["lfit"]}).check_slack_goals(["lift", "stack"])
+        ExecuteSettings.from_config({"look_forward_goals": ["lfit"]}).check_goal_names(["lift", "stack"])
     with pytest.raises(ConfigError, match="execute.look_forward_goals must be a list of goal names"):
         ExecuteSettings.from_config({"look_forward_goals": [""]})
 
