@@ -37,8 +37,8 @@ replan: false
 max_replans: 2
 
 # Turn to look when no plan is found (affexp/execution/looking.py): the looks to make one
-# by one, turns or moves (move-forward: look from further ahead), planning again from each new view (an effect goal counts the turns made), until
-# a search finds a plan. The scanner sees 180 degrees from 20 cm ahead of the body's
+# by one - turns, or move-forward to look from further ahead - planning again from each
+# new view (an effect goal counts the looks made), until a search finds a plan. The scanner sees 180 degrees from 20 cm ahead of the body's
 # centre, so an object beside the robot is at the edge of the view or beyond it, and no
 # plan can be read off that scan. E.g. [turn-left, turn-right+turn-right]: look 45 degrees
 # left, then 45 degrees right of the start. The looks are real actions: the ground truth
@@ -54,9 +54,9 @@ look_around: []
 look_max_actions: null
 look_skip_undo: false
 # The goals for which a look may move forward (null: every goal); for the others the looks
-# end before the first one that moves (a move with a loaded crane pushes a sphere under the magnet
-# away, and a drop planned after it is then a stack more often than it is one:
-# docs/science.md, "Looking from further ahead").
+# end before the first one that moves. method=affexp leaves stack out: a move with a loaded
+# crane pushes a sphere under the magnet away, and drops planned from there were predicted
+# to stack where nothing could be stacked on (docs/science.md, "Looking from further ahead").
 look_forward_goals: null
 
 # Log executions to the job's rerun recording: robot and object motion on the sim_time
