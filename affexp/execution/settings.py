@@ -96,8 +96,9 @@ class ExecuteSettings:
         look from where the move would have brought the robot)."""
         if self.look_forward_goals is None or goal in self.look_forward_goals:
             return self.look_around
-        moves = [i for i, look in enumerate(self.look_around) if "move-forward" in look.split(SEPARATOR)]
-        return self.look_around[:moves[0]] if moves else self.look_around
+        first_move = next((i for i, look in enumerate(self.look_around) if "move-forward" in look.split(SEPARATOR)),
+                          len(self.look_around))
+        return self.look_around[:first_move]
 
 
 #: What a look may be made of: turning in place, or moving on to look from further ahead.

@@ -29,19 +29,20 @@ EIGHTH = math.pi / 4
 
 class RotationCounter:
     """Predicts each turn's 45 degrees exactly, and nothing for the other actions; the
-    effect id is the encoder's rotation in eighths of a turn."""
+    effect id is the encoder's reading in steps (eighths of a turn)."""
 
     actions = ACTIONS
+    feature, steps, unit = "encoder.rotation", {"turn-left": EIGHTH, "turn-right": -EIGHTH}, EIGHTH
 
     def __init__(self, layout):
         self.layout = layout
-        self.r = layout.index("encoder.rotation")
+        self.i = layout.index(self.feature)
 
     def predict_action(self, action, entities):
         e = np.atleast_2d(entities)
         eff = np.zeros_like(e, dtype=np.float64)
-        eff[:, self.r] = {"turn-left": EIGHTH, "turn-right": -EIGHTH}.get(action, 0.0)
-        return np.floor((e[:, self.r] + eff[:, self.r]) / EIGHTH + 0.5).astype(int), eff
+        eff[:, self.i] = self.steps.get(action, 0.0)
+        return np.floor((e[:, self.i] + eff[:, self.i]) / self.unit + 0.5).astype(int), eff
 
 
 #: Turn left by 135 degrees: three turns, one more than the searches below may plan.
@@ -77,7 +78,7 @@ def test_a_look_counts_towards_the_goal_and_runs_before_the_plan(scripted):
     looked, perceived = look_around(executor, search, e0, ["turn-left"])
     assert looked.actions == ["turn-left"] and looked.search.found
     assert looked.search.actions == ["turn-left", "turn-left"]  # the look's 45 degrees counted
-    assert looked.achieved[model.r] == pytest.approx(EIGHTH, abs=0.02)
+    assert looked.achieved[model.i] == pytest.approx(EIGHTH, abs=0.02)
     shown = looked.plan(search(e0, np.zeros_like(e0)), perceived)
     assert shown.actions == ["turn-left"] * 3 and shown.effect_ids[0] == -1
     target = looked.goal(Goal.from_config(TURNED, model.layout))
@@ -107,17 +108,9 @@ def test_no_plan_after_every_look_is_no_plan(scripted):
 
 
 class Odometer(RotationCounter):
-    """Predicts each move-forward's 40 cm exactly, and nothing for the other actions."""
+    """The same for each move-forward's 40 cm, on the translation encoder."""
 
-    def __init__(self, layout):
-        super().__init__(layout)
-        self.t = layout.index("encoder.translation")
-
-    def predict_action(self, action, entities):
-        e = np.atleast_2d(entities)
-        eff = np.zeros_like(e, dtype=np.float64)
-        eff[:, self.t] = 0.4 if action == "move-forward" else 0.0
-        return np.floor((e[:, self.t] + eff[:, self.t]) / 0.4 + 0.5).astype(int), eff
+    feature, steps, unit = "encoder.translation", {"move-forward": 0.4}, 0.4
 
 
 def test_a_look_may_move_forward_and_the_goal_counts_the_distance_driven(scripted):
