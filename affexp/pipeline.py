@@ -119,7 +119,7 @@ def learn_key(cfg: DictConfig, dataset_hash: str) -> dict[str, Any]:
 
     # Settings added later count only when set (models learned before them keep their key).
     learn = without_empty(_plain(cfg.learn), ("always_relevant", "action_effect_predictors", "mirror"))
-    predictor = without_empty(_plain(cfg.effect_predictor), ("group_weights",))
+    predictor = without_empty(_plain(cfg.effect_predictor), ("group_weights", "space_features", "target_features"))
     return {"dataset": dataset_hash, "learn": learn, "clusterer": _plain(cfg.clusterer),
             "classifier": _plain(cfg.classifier), "effect_predictor": predictor, "seed": cfg.seed,
             "model_format": VERSION}

@@ -120,6 +120,14 @@ class NeighborEffects(BaseEstimator):
     decide first. Only features the distance reads are weighted (the crane must be among
     them, e.g. by ``learn.always_relevant``).
 
+    ``space_features``: feature names or patterns (``scan.*[24:29,12:18]``, ``crane.tension``)
+    the distance is measured on instead of ``space`` (read whether ReliefF kept them or not),
+    for an action whose outcome one region decides: what a drop leaves under the magnet is
+    what stood there before and whether a box hung from the crane. ``target_features``: the
+    same, predicted as resulting values like ``target_groups`` (those among the relevant
+    effect features): after a drop those cells read what the most similar drop ended with,
+    however many drops or moves the search chained before it.
+
     ``null_is_zero``: when the classifier names the "nothing happened" class (``learn.null_effect``,
     passed to ``fit`` as ``null_class``), predict exactly no change rather than a neighbour's
     sensor noise, so that the planner's no-op pruning drops the step (a drop the classifier
@@ -127,9 +135,15 @@ class NeighborEffects(BaseEstimator):
     it changed no plan: the repeated drops of the false stack plans are not called null.
     """
 
+    #: Models saved before these two parameters existed load without them (skops restores the
+    #: attributes that were saved); their defaults, here, are what such a model did.
+    space_features: tuple[str, ...] = ()
+    target_features: tuple[str, ...] = ()
+
     def __init__(self, n_neighbors: int = 1, within_class: bool = True, weights: str = "uniform",
                  space: str = "entity", mode: str = "delta", target_groups: tuple[str, ...] | list[str] = (),
-                 null_is_zero: bool = True, group_weights: dict[str, float] | None = None):
+                 null_is_zero: bool = True, group_weights: dict[str, float] | None = None,
+                 space_features: tuple[str, ...] | list[str] = (), target_features: tuple[str, ...] | list[str] = ()):
         self.n_neighbors = n_neighbors
         self.within_class = within_class
         self.weights = weights
@@ -138,6 +152,8 @@ class NeighborEffects(BaseEstimator):
         self.target_groups = target_groups
         self.null_is_zero = null_is_zero
         self.group_weights = group_weights
+        self.space_features = space_features
+        self.target_features = target_features
 
     def _check(self) -> None:
         if isinstance(self.n_neighbors, bool) or not isinstance(self.n_neighbors, int) or self.n_neighbors < 1:
@@ -147,6 +163,11 @@ class NeighborEffects(BaseEstimator):
         if isinstance(self.target_groups, str) or not all(isinstance(g, str) for g in self.target_groups):
             raise ConfigError(f"effect_predictor neighbors: target_groups must be a list of feature groups, "
                               f"got {self.target_groups!r}")
+        for key in ("space_features", "target_features"):
+            value = getattr(self, key)
+            if isinstance(value, str) or not all(isinstance(p, str) for p in value):
+                raise ConfigError(f"effect_predictor neighbors: {key} must be a list of feature names or patterns "
+                                  f"(e.g. ['scan.mean[24:29,12:18]', crane.tension]), got {value!r}")
         if not isinstance(self.null_is_zero, bool):
             raise ConfigError(f"effect_predictor neighbors: null_is_zero must be true or false, got {self.null_is_zero!r}")
         if not isinstance(self.within_class, bool):
@@ -173,7 +194,9 @@ class NeighborEffects(BaseEstimator):
         """``(space, current)``: the feature indices the distance is measured on, and those
         whose current values ``target`` mode needs (the relevant effect features, or none)."""
         self._check()
-        if self.space == "entity":
+        if len(self.space_features):
+            space = self._named(self.space_features, "space_features", layout)
+        elif self.space == "entity":
             space = relevant_entity
         elif self.space == "obstacles":
             if layout is None:
@@ -194,6 +217,13 @@ class NeighborEffects(BaseEstimator):
             space = relevant_effect[keep]
         current = relevant_effect[self._targets(relevant_effect, layout)]
         return np.asarray(space, dtype=np.int64), np.asarray(current, dtype=np.int64)
+
+    @staticmethod
+    def _named(patterns: Any, key: str, layout: Any) -> np.ndarray:
+        """Sorted indices of every feature the names or patterns select."""
+        if layout is None:
+            raise ConfigError(f"effect_predictor neighbors: {key} needs the feature layout")
+        return np.unique(np.concatenate([layout.indices(p) for p in patterns])).astype(np.int64)
 
     def _group_factors(self, space: np.ndarray, layout: Any) -> np.ndarray:
         """Per distance column, the factor on its standardised value: sqrt of its group's weight."""
@@ -223,6 +253,8 @@ class NeighborEffects(BaseEstimator):
                     raise ConfigError(f"effect_predictor neighbors: target_groups has {g!r}; the feature "
                                       f"groups are {', '.join(sorted(known))}")
                 mask |= layout.group_mask(g)[relevant_effect]
+        if len(self.target_features):
+            mask |= np.isin(relevant_effect, self._named(self.target_features, "target_features", layout))
         return mask
 
     def fit(self, X: np.ndarray, effects: np.ndarray, labels: np.ndarray, prototypes: np.ndarray | None = None, *,
@@ -235,9 +267,10 @@ class NeighborEffects(BaseEstimator):
         X = np.asarray(X)
         effects = np.asarray(effects, dtype=np.float32)
         if relevant_entity is None:
-            if self.mode == "target" or self.space != "entity" or len(self.target_groups) or self.group_weights:
-                raise ConfigError("effect_predictor neighbors: space=effect|obstacles, mode=target, target_groups and "
-                                  "group_weights need the feature indices")
+            if self.mode == "target" or self.space != "entity" or len(self.target_groups) or self.group_weights \
+                    or len(self.space_features) or len(self.target_features):
+                raise ConfigError("effect_predictor neighbors: space=effect|obstacles, mode=target, target_groups, "
+                                  "group_weights, space_features and target_features need the feature indices")
             relevant_entity, relevant_effect = np.arange(X.shape[1]), np.zeros(0, dtype=np.int64)
         space, current = self._columns(np.asarray(relevant_entity, dtype=np.int64),
                                        np.asarray(relevant_effect, dtype=np.int64), layout)
@@ -253,7 +286,7 @@ class NeighborEffects(BaseEstimator):
         std = Z.std(axis=0, dtype=np.float64) if len(Z) else np.ones(Z.shape[1])
         self.scale_ = np.where(std > 1e-12, 1.0 / np.where(std > 1e-12, std, 1.0), 0.0)
         # obstacles: the cells compared as "how much closer than the usual closest return", in metres
-        self.closer_ = layout.group_mask("scanner")[space] if self.space == "obstacles" \
+        self.closer_ = layout.group_mask("scanner")[space] if self.space == "obstacles" and not len(self.space_features) \
             else np.zeros(Z.shape[1], dtype=bool)
         if len(Z) and self.closer_.any():
             self.mean_[self.closer_] = np.median(Z[:, self.closer_], axis=0)

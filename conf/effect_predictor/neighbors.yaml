@@ -33,3 +33,10 @@ target_groups: [crane]
 # lift does nothing; {crane: 100} lets the tension decide first (the crane must be among
 # the inputs, learn.always_relevant). null: every standardised feature weighs the same.
 group_weights: null
+# Feature names or patterns "most similar" is measured on instead of `space` (read whether
+# ReliefF kept them or not), e.g. for drop alone ['scan.*[24:29,12:18]', crane.tension]:
+# what stands under the magnet, and whether a box hangs from it. [] : `space` decides.
+space_features: []
+# Feature names or patterns predicted as resulting values, like target_groups (those among
+# the action's relevant effect features). [] : only target_groups.
+target_features: []

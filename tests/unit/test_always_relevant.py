@@ -119,6 +119,8 @@ def _key(**changes):
 def test_empty_settings_leave_the_model_key_as_before_they_existed():
     assert _key(learn={"always_relevant": [], "action_effect_predictors": None},
                 effect_predictor={"group_weights": {}}) == _key()
+    assert _key(effect_predictor={"space_features": [], "target_features": []}) == _key()
+    assert _key(effect_predictor={"space_features": ["crane.tension"]}) != _key()
     assert _key(learn={"always_relevant": None, "action_effect_predictors": {}}) == _key()
     assert _key(learn={"action_effect_predictors": {"lift": {"group_weights": {"crane": 100}}}}) != _key()
     assert _key(learn={"always_relevant": ["crane"]}) != _key()

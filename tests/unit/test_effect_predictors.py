@@ -175,3 +175,43 @@ def test_obstacle_space_finds_the_view_with_something_at_the_same_place_not_an_e
     no_scan = FeatureLayout([Block("scan.mean", "scanner", (1, 4), 8.0)])
     with pytest.raises(ConfigError, match="space=obstacles reads scan.min"):
         NeighborEffects(space="obstacles").input_features(rel_entity[:2], np.arange(4), no_scan)
+
+
+def test_named_space_and_targets_predict_what_stood_under_the_magnet_as_a_state() -> None:
+    lay = grid_layout()          # features: 0-2 scan.mean, 3-8 phi_hist, 9 tension
+    # Cell 2 looks under the magnet: 0.45 over the floor, 0.30 over a box. Two loaded drops:
+    # onto the floor (the box lands there, 0.45 -> 0.30) and onto a box (a stack, 0.30 -> 0.20).
+    # Cells 0-1 (far off) happen to look like the query's in the floor drop.
+    X = np.array([[1.0, 1.0, 0.45, 60.0], [3.0, 3.0, 0.30, 60.0]])      # on [0, 1, 2, 9]
+    effects = np.array([[-0.15, -60.0], [-0.10, -60.0]])                 # on [2, 9]
+    rel_entity, rel_effect = np.array([0, 1, 9]), np.array([2, 9])       # ReliefF left cell 2 out
+    query = np.array([[1.0, 1.0, 0.30, 60.0]])                           # a box under the magnet
+
+    def fitted(**params) -> NeighborEffects:
+        p = NeighborEffects(within_class=False, target_groups=["crane"], **params)
+        inputs = p.input_features(rel_entity, rel_effect, lay)
+        cols = {c: i for i, c in enumerate([0, 1, 2, 9])}
+        return p.fit(X[:, [cols[c] for c in inputs]], effects, np.zeros(2, dtype=int), None,
+                     relevant_entity=rel_entity, relevant_effect=rel_effect, layout=lay)
+
+    def after(p: NeighborEffects) -> float:
+        cols = {c: i for i, c in enumerate([0, 1, 2, 9])}
+        x = query[:, [cols[c] for c in p.inputs_]]
+        return float(0.30 + p.predict(x, np.zeros(1, dtype=int))[0, 0])
+
+    # ReliefF's features find the floor drop, and its change added to a box's view reads like a stack.
+    assert after(fitted()) == pytest.approx(0.15)
+    # Measured on what stands under the magnet (and the rope), the drop onto a box is nearest.
+    named = fitted(space_features=["scan.mean[0,2]", "crane.tension"])
+    assert named.inputs_.tolist() == [2, 9]
+    assert after(named) == pytest.approx(0.20)
+    # Predicted as a state, the cell reads what the nearest drop ended with, whatever it read before.
+    state = fitted(target_features=["scan.mean[0,2]"])
+    assert state.inputs_.tolist() == [0, 1, 2, 9]
+    assert after(state) == pytest.approx(0.30)       # the floor drop's result: a box on the floor
+    assert after(fitted(space_features=["scan.mean[0,2]", "crane.tension"],
+                        target_features=["scan.mean[0,2]"])) == pytest.approx(0.20)
+    with pytest.raises(ConfigError, match="unknown feature 'scan.nearest"):
+        fitted(space_features=["scan.nearest[0,2]"])
+    with pytest.raises(ConfigError, match="target_features must be a list of feature names"):
+        fitted(target_features="scan.mean[0,2]")
