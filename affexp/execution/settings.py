@@ -34,6 +34,9 @@ class ExecuteSettings:
     look_skip_undo: bool = False
     #: The goals for which a look may move forward (None: every goal); others stop before such a look.
     look_forward_goals: tuple[str, ...] | None = None
+    #: Looks made for the goals named here instead of ``look_around`` (and not cut by
+    #: ``look_forward_goals``).
+    goal_looks: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     record: bool = True
     generators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
@@ -49,6 +52,11 @@ class ExecuteSettings:
                 d[key] = tuple(str(a) for a in d[key])
             elif isinstance(d.get(key), str) and key != "look_around":
                 d[key] = (d[key],)
+        looks = d.get("goal_looks") or {}
+        if not isinstance(looks, Mapping) or not all(isinstance(v, (list, tuple)) for v in looks.values()):
+            raise ConfigError(f"execute.goal_looks must map goal names to lists of looks, e.g. "
+                              f"execute.goal_looks='{{stack: [lift, turn-left]}}', got {looks!r}")
+        d["goal_looks"] = {str(g): tuple(str(a) for a in v) for g, v in looks.items()}
         s = cls(**d)
         if not isinstance(s.scenarios, str) or not s.scenarios:
             raise ConfigError(f"execute.scenarios must be a file name, a path or a generator name, got {s.scenarios!r}")
@@ -69,6 +77,8 @@ class ExecuteSettings:
             raise ConfigError(f"execute.select must be a list of scenario names or patterns, e.g. "
                               f"execute.select='[lift/pos-*,stack/neg-003]', got {s.select!r}")
         _check_looks(s.look_around)
+        for goal, looks in s.goal_looks.items():
+            _check_looks(looks, f"execute.goal_looks.{goal}")
         if s.look_forward_goals is not None and not (isinstance(s.look_forward_goals, tuple)
                                                      and all(s.look_forward_goals)):
             raise ConfigError(f"execute.look_forward_goals must be a list of goal names or null (every goal), "
@@ -83,7 +93,7 @@ class ExecuteSettings:
     def check_goal_names(self, goals: list[str]) -> None:
         """Settings given per goal name goals that exist (a typo would silently mean 0, or no look)."""
         named = {"monitor_slack": self.monitor_slack if isinstance(self.monitor_slack, Mapping) else (),
-                 "look_forward_goals": self.look_forward_goals or ()}
+                 "look_forward_goals": self.look_forward_goals or (), "goal_looks": self.goal_looks}
         for key, names in named.items():
             unknown = sorted(set(names) - set(goals))
             if unknown:
@@ -93,7 +103,10 @@ class ExecuteSettings:
     def looks_for(self, goal: str) -> tuple[str, ...]:
         """The looks made for ``goal``: ``look_around``, or, when ``look_forward_goals`` does
         not name the goal, the looks before the first that moves forward (those after it
-        look from where the move would have brought the robot)."""
+        look from where the move would have brought the robot); ``goal_looks``' own looks for
+        the goals it names."""
+        if goal in self.goal_looks:
+            return self.goal_looks[goal]
         if self.look_forward_goals is None or goal in self.look_forward_goals:
             return self.look_around
         first_move = next((i for i, look in enumerate(self.look_around) if "move-forward" in look.split(SEPARATOR)),
@@ -101,17 +114,19 @@ class ExecuteSettings:
         return self.look_around[:first_move]
 
 
-#: What a look may be made of: turning in place, or moving on to look from further ahead.
-LOOK_ACTIONS: tuple[str, ...] = ("turn-left", "turn-right", "move-forward")
+#: What a look may be made of: turning in place, moving on to look from further ahead, or
+#: taking up what is under the magnet (a stack needs a box on the crane: the thesis' figure
+#: 7.3 b lifts the box in front before it turns to the other).
+LOOK_ACTIONS: tuple[str, ...] = ("turn-left", "turn-right", "move-forward", "lift")
 
 
-def _check_looks(looks: Any) -> None:
+def _check_looks(looks: Any, key: str = "execute.look_around") -> None:
     example = "e.g. execute.look_around=[turn-left,turn-right+turn-right]"
     if not isinstance(looks, tuple):
-        raise ConfigError(f"execute.look_around must be a list of looks ({example}), got {looks!r}")
+        raise ConfigError(f"{key} must be a list of looks ({example}), got {looks!r}")
     for look in looks:
         if any(a not in LOOK_ACTIONS for a in look.split(SEPARATOR)):
-            raise ConfigError(f"execute.look_around: {look!r} is not a look; a look is {' or '.join(LOOK_ACTIONS)}, "
+            raise ConfigError(f"{key}: {look!r} is not a look; a look is {', '.join(LOOK_ACTIONS)}, "
                               f"or several joined by '{SEPARATOR}' ({example})")
 
 

@@ -58,6 +58,11 @@ look_skip_undo: false
 # crane pushes a sphere under the magnet away, and drops planned from there were predicted
 # to stack where nothing could be stacked on (docs/science.md, "Looking from further ahead").
 look_forward_goals: null
+# Looks made for the goals named here instead of look_around (and not cut by
+# look_forward_goals), e.g. {stack: [lift, turn-left, turn-right+turn-right]}: a look may also
+# lift what is under the magnet, since a stack needs a box on the crane first. null: every
+# goal makes look_around's looks.
+goal_looks: null
 
 # Log executions to the job's rerun recording: robot and object motion on the sim_time
 # timeline (scenarios one after another), planned vs observed effect per step on the

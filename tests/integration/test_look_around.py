@@ -158,8 +158,8 @@ def test_a_bad_look_limit_is_a_config_error(key, value):
         ExecuteSettings.from_config({"look_around": ["turn-left"], key: value})
 
 
-@pytest.mark.parametrize("looks", ["[lift]", "[turn-left+lift]", "turn-left"])
-def test_a_look_that_is_not_a_turn_or_move_is_a_config_error(kinematic, tmp_path, looks):
+@pytest.mark.parametrize("looks", ["[drop]", "[turn-left+drop]", "turn-left"])
+def test_a_look_that_is_not_a_turn_move_or_lift_is_a_config_error(kinematic, tmp_path, looks):
     _, model = kinematic
     c = compose_cfg([*KINEMATIC, f"execute.look_around={looks}"])
     with pytest.raises(ConfigError, match="execute.look_around"):
@@ -196,3 +196,20 @@ def test_looks_stop_before_a_move_for_goals_not_in_look_forward_goals(kinematic,
     approach, stack = evaluate(c, model, tmp_path, execute=True)["results"]
     assert approach["looks"]["actions"][0] == "move-forward"
     assert stack["looks"] is None   # the looks stop before the first that moves: here, before any
+
+
+def test_goal_looks_replace_the_looks_for_the_goals_they_name(kinematic, tmp_path):
+    _, model = kinematic
+    f = scenario_file(tmp_path, [{"name": "approach", "goal": "approach", "scene": CLEAR},
+                                 {"name": "stack", "goal": "stack", "scene": CLEAR}])
+    c = compose_cfg([*KINEMATIC, f"execute.scenarios={f}", "execute.look_around=[turn-left]",
+                     "execute.goal_looks={stack: [lift, turn-right]}", "execute.look_forward_goals=[approach]"])
+    approach, stack = evaluate(c, model, tmp_path, execute=True)["results"]
+    assert approach["looks"]["actions"] == ["turn-left"]
+    assert stack["looks"]["actions"][0] == "lift"       # not cut by look_forward_goals either
+    for bad, match in [("{stak: [lift]}", r"execute.goal_looks names unknown goal\(s\) \['stak'\]"),
+                       ("{stack: [drop]}", "execute.goal_looks.stack: 'drop' is not a look"),
+                       ("{stack: lift}", "execute.goal_looks must map goal names to lists of looks")]:
+        with pytest.raises(ConfigError, match=match):
+            evaluate(compose_cfg([*KINEMATIC, f"execute.scenarios={f}", f"execute.goal_looks={bad}"]), model,
+                     tmp_path / "bad", execute=True)
