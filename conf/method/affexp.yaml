@@ -91,6 +91,15 @@ execute:
   # stops before the move (docs/science.md, "Looking from further ahead").
   look_around: [turn-left, turn-right+turn-right, turn-left+move-forward, turn-left, turn-right+turn-right]
   look_forward_goals: [advance, approach, lift]
+  # Stack looks its own way: take up what is under the magnet first (a stack needs a box on
+  # the crane; with one on it already, or nothing under the magnet, lift does nothing), plan
+  # from there, then turn left and right as the other goals do. The thesis' figure 7.3 b
+  # (lift the box in front, turn towards the other, drop) is then a drop after two looks.
+  # Measured 2026-12-25 on the stack scenes without a plan, 3 seeds per set: stack 75 -> 79 %
+  # (development), 75 -> 81 % (held-out), every seed up, no positive lost and the very same
+  # negatives with a plan (docs/science.md, "Stack: lifting to look").
+  goal_looks:
+    stack: [lift, turn-left, turn-right+turn-right]
   look_max_actions: 3
   look_skip_undo: true
   # A miss of the goal up to this many of its scales is no failure, after the last step

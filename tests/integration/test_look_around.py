@@ -192,24 +192,31 @@ def test_looks_stop_before_a_move_for_goals_not_in_look_forward_goals(kinematic,
     f = scenario_file(tmp_path, [{"name": "approach", "goal": "approach", "scene": CLEAR},
                                  {"name": "stack", "goal": "stack", "scene": CLEAR}])
     c = compose_cfg([*KINEMATIC, f"execute.scenarios={f}", "execute.look_around=[move-forward,turn-left]",
-                     "execute.look_forward_goals=[approach]"])
+                     "execute.look_forward_goals=[approach]", "execute.goal_looks=null"])
     approach, stack = evaluate(c, model, tmp_path, execute=True)["results"]
     assert approach["looks"]["actions"][0] == "move-forward"
     assert stack["looks"] is None   # the looks stop before the first that moves: here, before any
 
 
 def test_goal_looks_replace_the_looks_for_the_goals_they_name(kinematic, tmp_path):
+    from omegaconf import open_dict
+
     _, model = kinematic
     f = scenario_file(tmp_path, [{"name": "approach", "goal": "approach", "scene": CLEAR},
                                  {"name": "stack", "goal": "stack", "scene": CLEAR}])
-    c = compose_cfg([*KINEMATIC, f"execute.scenarios={f}", "execute.look_around=[turn-left]",
-                     "execute.goal_looks={stack: [lift, turn-right]}", "execute.look_forward_goals=[approach]"])
-    approach, stack = evaluate(c, model, tmp_path, execute=True)["results"]
+
+    def with_looks(goal_looks):
+        c = compose_cfg([*KINEMATIC, f"execute.scenarios={f}", "execute.look_around=[turn-left]",
+                         "execute.look_forward_goals=[approach]"])
+        with open_dict(c.execute):
+            c.execute.goal_looks = goal_looks
+        return c
+
+    approach, stack = evaluate(with_looks({"stack": ["lift", "turn-right"]}), model, tmp_path, execute=True)["results"]
     assert approach["looks"]["actions"] == ["turn-left"]
     assert stack["looks"]["actions"][0] == "lift"       # not cut by look_forward_goals either
-    for bad, match in [("{stak: [lift]}", r"execute.goal_looks names unknown goal\(s\) \['stak'\]"),
-                       ("{stack: [drop]}", "execute.goal_looks.stack: 'drop' is not a look"),
-                       ("{stack: lift}", "execute.goal_looks must map goal names to lists of looks")]:
+    for bad, match in [({"stak": ["lift"]}, r"execute.goal_looks names unknown goal\(s\) \['stak'\]"),
+                       ({"stack": ["drop"]}, "execute.goal_looks.stack: 'drop' is not a look"),
+                       ({"stack": "lift"}, "execute.goal_looks must map goal names to lists of looks")]:
         with pytest.raises(ConfigError, match=match):
-            evaluate(compose_cfg([*KINEMATIC, f"execute.scenarios={f}", f"execute.goal_looks={bad}"]), model,
-                     tmp_path / "bad", execute=True)
+            evaluate(with_looks(bad), model, tmp_path / "bad", execute=True)
