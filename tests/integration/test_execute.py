@@ -21,6 +21,7 @@ from affexp.execution.executor import Executor
 from affexp.execution.looking import LOOK
 from affexp.execution.outcomes import SuccessCriteria, judge
 from affexp.execution.replanning import make_replanner
+from affexp.execution.settings import ExecuteSettings
 from affexp.execution.results import ADDED_FIELDS, FIELDS, read_results
 from affexp.recording import Recorder
 from affexp.simulators.behaviours import expand
@@ -241,7 +242,8 @@ def test_evaluate_sample_plans_writes_every_field_and_logs(kinematic, tmp_path):
         looks = r["looks"]   # method=affexp looks around when the first search finds nothing
         if looks is not None:
             made = looks["actions"]
-            assert made == list(cfg.execute.look_around)[:len(made)] and looks["found"] == r["plan_found"]
+            wanted = ExecuteSettings.from_config(cfg.execute).looks_for(r["goal"])
+            assert made == list(wanted)[:len(made)] and looks["found"] == r["plan_found"]
             assert r["plan"][:len(made)] == (made if r["plan_found"] else [])
         if r["plan_found"]:
             assert r["plan_message"].startswith("plan of")

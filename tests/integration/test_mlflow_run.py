@@ -135,8 +135,11 @@ def test_planning_from_the_registered_model_gives_the_same_plans(job):
     assert out.returncode == 0, out.stderr[-3000:]
     first = Path(job.run.data.tags["output_dir"]) / "results.jsonl"
     again = Path(re.search(r"^results: (\S+)$", out.stdout, re.M).group(1))
-    assert _plans(again) == _plans(first)
-    assert any(plan for _, plan in _plans(first))
+    # the plan stage makes no look (a look is an action run in the simulator): a plan the
+    # execute run found only after looking around is no plan there
+    looked = {r["name"] for r in map(json.loads, first.read_text().splitlines()) if r.get("looks")}
+    assert _plans(again) == [(name, [] if name in looked else plan) for name, plan in _plans(first)]
+    assert any(plan for name, plan in _plans(first) if name not in looked)
 
 
 def test_a_cached_rerun_logs_the_same_metric_names_and_registering_refits_nothing(job):
