@@ -194,7 +194,7 @@ class NeighborEffects(BaseEstimator):
         """``(space, current)``: the feature indices the distance is measured on, and those
         whose current values ``target`` mode needs (the relevant effect features, or none)."""
         self._check()
-        if len(self.space_features):
+        if self._space() == "features":
             space = self._named(self.space_features, "space_features", layout)
         elif self.space == "entity":
             space = relevant_entity
@@ -217,6 +217,10 @@ class NeighborEffects(BaseEstimator):
             space = relevant_effect[keep]
         current = relevant_effect[self._targets(relevant_effect, layout)]
         return np.asarray(space, dtype=np.int64), np.asarray(current, dtype=np.int64)
+
+    def _space(self) -> str:
+        """What the distance reads: ``features`` (``space_features`` given) or ``space``."""
+        return "features" if len(self.space_features) else self.space
 
     @staticmethod
     def _named(patterns: Any, key: str, layout: Any) -> np.ndarray:
@@ -286,7 +290,7 @@ class NeighborEffects(BaseEstimator):
         std = Z.std(axis=0, dtype=np.float64) if len(Z) else np.ones(Z.shape[1])
         self.scale_ = np.where(std > 1e-12, 1.0 / np.where(std > 1e-12, std, 1.0), 0.0)
         # obstacles: the cells compared as "how much closer than the usual closest return", in metres
-        self.closer_ = layout.group_mask("scanner")[space] if self.space == "obstacles" and not len(self.space_features) \
+        self.closer_ = layout.group_mask("scanner")[space] if self._space() == "obstacles" \
             else np.zeros(Z.shape[1], dtype=bool)
         if len(Z) and self.closer_.any():
             self.mean_[self.closer_] = np.median(Z[:, self.closer_], axis=0)
