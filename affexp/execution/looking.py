@@ -113,15 +113,19 @@ def acceptable(plan: Plan, look: str, max_actions: int | None = None, skip_undo:
 
 
 def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], Plan], start_entity: np.ndarray,
-                looks: Sequence[str], max_actions: int | None = None,
-                skip_undo: bool = False) -> tuple[LookAround, list[np.ndarray]]:
+                looks: Sequence[str], max_actions: int | None = None, skip_undo: bool = False,
+                may_move: Callable[[np.ndarray], bool] | None = None) -> tuple[LookAround, list[np.ndarray]]:
     """Perform ``looks`` one by one, searching after each (``search(entity, achieved)``),
     until a search finds an :func:`acceptable` plan; returns what happened and the entity
-    perceived after each look."""
+    perceived after each look. The looks stop before one that moves forward when
+    ``may_move`` says no for the entity perceived then (the looks after it would look from
+    where the move would have brought the robot)."""
     start_entity = np.asarray(start_entity, dtype=np.float64)
     entity, steps, perceived, searches = start_entity, [], [], []
     stopped = ""
     for k, action in enumerate(looks):
+        if may_move is not None and "move-forward" in expand([action]) and not may_move(entity):
+            break
         t = time.perf_counter()
         gt = perform(executor.simulator, action)
         steps.append(StepRecord(0, -(k + 1), action, -1, LOOK, gt, time.perf_counter() - t))

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import fnmatch
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from affexp.errors import ConfigError
@@ -37,6 +38,9 @@ class ExecuteSettings:
     #: Looks made for the goals named here instead of ``look_around`` (and not cut by
     #: ``look_forward_goals``).
     goal_looks: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    #: A look that moves forward is made only while the rope's tension is at most this many
+    #: newtons (a load hangs 10 cm ahead and pushes what it meets); None: whatever it carries.
+    look_forward_max_tension: float | None = None
     record: bool = True
     generators: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
 
@@ -83,6 +87,10 @@ class ExecuteSettings:
                                                      and all(s.look_forward_goals)):
             raise ConfigError(f"execute.look_forward_goals must be a list of goal names or null (every goal), "
                               f"got {s.look_forward_goals!r}")
+        t = s.look_forward_max_tension
+        if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float)) or t < 0):
+            raise ConfigError(f"execute.look_forward_max_tension must be a number >= 0 (newtons) or null "
+                              f"(move to look whatever the crane carries), got {t!r}")
         m = s.look_max_actions
         if m is not None and (isinstance(m, bool) or not isinstance(m, int) or m < 1):
             raise ConfigError(f"execute.look_max_actions must be an integer >= 1 or null (no limit), got {m!r}")
@@ -113,6 +121,22 @@ class ExecuteSettings:
                           len(self.look_around))
         return self.look_around[:first_move]
 
+    def may_move(self, layout: Any) -> Callable[[np.ndarray], bool] | None:
+        """Whether a look may move forward from what is perceived (``look_forward_max_tension``,
+        read off the rope's tension in the model's feature ``layout``); None: always."""
+        limit = self.look_forward_max_tension
+        if limit is None:
+            return None
+        try:
+            i = int(layout.indices(TENSION)[0])
+        except ConfigError as exc:
+            raise ConfigError(f"execute.look_forward_max_tension reads {TENSION}, which the model's features "
+                              f"lack ({exc}); set execute.look_forward_max_tension=null") from None
+        return lambda entity: bool(np.asarray(entity)[i] <= limit)
+
+
+#: The feature ``look_forward_max_tension`` reads: the load on the magnet, newtons.
+TENSION = "crane.tension"
 
 #: What a look may be made of: turning in place, moving on to look from further ahead, or
 #: taking up what is under the magnet (a stack needs a box on the crane: the thesis' figure

@@ -137,6 +137,7 @@ class _Run:
                  robot: RobotSpec, rec: ExecutionRecorder, execute: bool):
         self.model, self.sim, self.settings, self.goals, self.robot, self.rec = model, sim, settings, goals, robot, rec
         self.execute = execute
+        self.may_move = settings.may_move(model.layout)   # a layout without the tension fails here, not mid-run
         self.planner_cfg = _node(cfg, "planner")
         self.base_seed = int(cfg.get("seed", 0))
         self.extractor = registry.build("features", _node(cfg, "features"))
@@ -174,9 +175,13 @@ class _Run:
             search = make_replanner(self.model, goal_cfg, self.planner_cfg)
             looked, perceived = look_around(self.executor, search, entity, looks,
                                             max_actions=self.settings.look_max_actions,
-                                            skip_undo=self.settings.look_skip_undo)
-            shown = looked.plan(plan, perceived)
-            run_plan, run_entity, run_goal = looked.search, looked.entity, looked.goal(target)
+                                            skip_undo=self.settings.look_skip_undo,
+                                            may_move=self.may_move)
+            if looked.steps:   # none when the first look moves and the crane is loaded
+                shown = looked.plan(plan, perceived)
+                run_plan, run_entity, run_goal = looked.search, looked.entity, looked.goal(target)
+            else:
+                looked = None
         t2 = time.perf_counter()
         execution = outcome = None
         baseline: tuple[ExecutionResult, Outcome | None] | None = None

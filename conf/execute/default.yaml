@@ -63,6 +63,12 @@ look_forward_goals: null
 # lift what is under the magnet, since a stack needs a box on the crane first. null: every
 # goal makes look_around's looks.
 goal_looks: null
+# A look that moves forward is made only while the rope's tension (crane.tension) is at most
+# this many newtons; otherwise the looks stop before it. A load hangs 10 cm ahead of the
+# body and pushes what it meets, as a loaded stack look pushed a sphere from under the
+# magnet (above). The loads weigh 49-69 N (5-7 kg boxes, collect.sampler) and an empty
+# magnet reads ~0, so e.g. 20 tells the two apart. null: move whatever the crane carries.
+look_forward_max_tension: null
 
 # Log executions to the job's rerun recording: robot and object motion on the sim_time
 # timeline (scenarios one after another), planned vs observed effect per step on the

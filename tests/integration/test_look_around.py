@@ -220,3 +220,30 @@ def test_goal_looks_replace_the_looks_for_the_goals_they_name(kinematic, tmp_pat
                        ({"stack": "lift"}, "execute.goal_looks must map goal names to lists of looks")]:
         with pytest.raises(ConfigError, match=match):
             evaluate(with_looks(bad), model, tmp_path / "bad", execute=True)
+
+
+def test_a_loaded_crane_stops_the_looks_before_one_that_moves(kinematic, tmp_path):
+    from omegaconf import open_dict
+
+    _, model = kinematic
+    # nothing to stack on: no plan from the start, so the robot looks; one crane holds a 6 kg box (~59 N)
+    load = {"shape": "box", "size": [0.15, 0.15, 0.15], "position": [0.0, 0.0], "mass": 6.0}
+    f = scenario_file(tmp_path, [{"name": "empty", "goal": "stack", "scene": CLEAR},
+                                 {"name": "loaded", "goal": "stack", "scene": {"objects": [], "crane_load": load}}])
+
+    def run(limit, looks, out):
+        c = compose_cfg([*KINEMATIC, f"execute.scenarios={f}", f"execute.look_forward_max_tension={limit}"])
+        with open_dict(c.execute):
+            c.execute.goal_looks = {"stack": looks}
+        return evaluate(c, model, tmp_path / out, execute=True)["results"]
+
+    empty, loaded = run(20.0, ["move-forward", "turn-left"], "move-first")
+    assert empty["looks"]["actions"][0] == "move-forward"        # an empty magnet reads ~0 N: it moves
+    assert loaded["looks"] is None and not loaded["plan_found"]   # the first look moves: no look at all
+    assert loaded["final_state"]["robot"]["x"] == pytest.approx(0.0, abs=0.02)
+    _, loaded = run(20.0, ["turn-left", "move-forward"], "turn-first")
+    assert loaded["looks"]["actions"] == ["turn-left"]           # the turn, then it stops before the move
+    _, loaded = run("null", ["move-forward", "turn-left"], "no-limit")
+    assert loaded["looks"]["actions"][0] == "move-forward"
+    with pytest.raises(ConfigError, match="execute.look_forward_max_tension must be a number >= 0"):
+        run(-1, ["turn-left"], "bad")
