@@ -98,8 +98,18 @@ execute:
   # Measured 2026-12-25 on the stack scenes without a plan, 3 seeds per set: stack 75 -> 79 %
   # (development), 75 -> 81 % (held-out), every seed up, no positive lost and the very same
   # negatives with a plan (docs/science.md, "Stack: lifting to look").
+  # Then, as the other goals do, face ahead again, move 40 cm and look there - but only with
+  # nothing on the crane (look_forward_max_tension, below): a box lifted by the first look, or
+  # one hanging from the start, would push what it meets, and the drops planned after such a
+  # move were stack's false plans. So the move is made where the crane was empty and nothing
+  # stood under the magnet, as in "move-forward lift turn-left drop" (2026-12-25, full
+  # stack-only runs, 3 seeds per set: development stack 78 -> 80 %, held-out 81 -> 83 %, no
+  # positive lost and the very same negatives with a plan; docs/science.md, "Stack from
+  # further ahead").
   goal_looks:
-    stack: [lift, turn-left, turn-right+turn-right]
+    stack: [lift, turn-left, turn-right+turn-right, turn-left+move-forward, turn-left, turn-right+turn-right]
+  # Newtons: an empty magnet reads ~0, the 5-7 kg loads 49-69 N.
+  look_forward_max_tension: 20.0
   look_max_actions: 3
   look_skip_undo: true
   # A miss of the goal up to this many of its scales is no failure, after the last step
