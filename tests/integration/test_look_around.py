@@ -247,3 +247,16 @@ def test_a_loaded_crane_stops_the_looks_before_one_that_moves(kinematic, tmp_pat
     assert loaded["looks"]["actions"][0] == "move-forward"
     with pytest.raises(ConfigError, match="execute.look_forward_max_tension must be a number >= 0"):
         run(-1, ["turn-left"], "bad")
+
+
+def test_the_tension_limit_reads_the_rope_and_needs_it_among_the_features():
+    from affexp.execution.settings import ExecuteSettings
+    from affexp.features.layout import Block, FeatureLayout
+
+    settings = ExecuteSettings.from_config({"look_forward_max_tension": 20})
+    rope = FeatureLayout([Block("encoder.translation", "encoders", (), 1.6), Block("crane.tension", "crane", (), 70.0)])
+    may_move = settings.may_move(rope)
+    assert may_move(np.array([0.4, 0.3])) and not may_move(np.array([0.4, 58.9]))   # empty ~0 N, a 6 kg load
+    assert ExecuteSettings.from_config({}).may_move(rope) is None
+    with pytest.raises(ConfigError, match="execute.look_forward_max_tension reads crane.tension"):
+        settings.may_move(FeatureLayout([Block("encoder.translation", "encoders", (), 1.6)]))
