@@ -18,12 +18,17 @@ environment's, to try workers installed differently from the driver)::
         cluster.add_node(num_cpus=1)
         ... collect.ray_address=cluster.address ...
         cluster.kill(cluster.nodes[1])
+
+A driver of such a cluster needs :data:`AUTH_ENV` in its environment: Ray 2.61 and newer
+start a cluster with token authentication unless told otherwise, and the cluster's token is
+one made for this process, not the user's ``~/.ray/auth_token``.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import secrets
 import shutil
 import signal
 import socket
@@ -39,6 +44,11 @@ from pathlib import Path
 NODE_ENV = {"RAY_health_check_period_ms": "500", "RAY_health_check_failure_threshold": "4",
             "RAY_health_check_initial_delay_ms": "1000", "RAY_memory_monitor_refresh_ms": "0",
             "RAY_USAGE_STATS_ENABLED": "0"}
+#: Token authentication with a token of this process's own (Ray 2.61 turns it on by default
+#: and a node without a token does not start; older Ray ignores both variables). Nodes get it,
+#: and a driver of the cluster must have it too.
+AUTH_ENV = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": secrets.token_hex(32)}
+NODE_ENV.update(AUTH_ENV)
 #: Object store per node: Ray's minimum is 75 MB; chunks of a small collection are far smaller.
 OBJECT_STORE_BYTES = 100 * 1024 * 1024
 

@@ -143,8 +143,9 @@ def main() -> None:
         print(json.dumps(_collect_once(backend, workers, address, settings, chunk, Path(out))))
         return
 
-    from affexp.testing.ray_cluster import LocalRayCluster
+    from affexp.testing.ray_cluster import AUTH_ENV, LocalRayCluster
 
+    os.environ.update(AUTH_ENV)   # the drivers started below inherit the cluster's token
     print("load before:", subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
     rows: list[tuple[str, dict, int]] = []
     with tempfile.TemporaryDirectory(prefix="affexp-bench-ray-") as tmp:

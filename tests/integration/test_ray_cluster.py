@@ -33,7 +33,7 @@ pytest.importorskip("ray")
 
 from affexp.collection.ray_backend import ENDED  # noqa: E402
 from affexp.stages.cache import stage_lock  # noqa: E402
-from affexp.testing.ray_cluster import LocalRayCluster  # noqa: E402
+from affexp.testing.ray_cluster import AUTH_ENV, LocalRayCluster  # noqa: E402
 
 pytestmark = [pytest.mark.ray, pytest.mark.slow]
 
@@ -44,7 +44,7 @@ COLLECT = ["debug=kinematic", "stages=[collect]", "recording.enabled=false", "co
 
 
 def _env(root: Path, **extra: str) -> dict[str, str]:
-    env = {**os.environ, "AFFEXP_CACHE": str(root / "cache"), **extra}
+    env = {**os.environ, **AUTH_ENV, "AFFEXP_CACHE": str(root / "cache"), **extra}
     for key in ("MLFLOW_TRACKING_URI", *(() if "RAY_ADDRESS" in extra else ("RAY_ADDRESS",))):
         env.pop(key, None)
     return env
