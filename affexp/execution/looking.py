@@ -29,6 +29,7 @@ import numpy as np
 
 from affexp.execution.executor import Executor, Replanner, StepRecord
 from affexp.execution.replanning import ProgressGoal
+from affexp.execution.settings import moves
 from affexp.simulators.behaviours import expand, perform
 from affexp.types import Plan, PlanStep
 
@@ -124,7 +125,7 @@ def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], P
     entity, steps, perceived, searches = start_entity, [], [], []
     stopped = ""
     for k, action in enumerate(looks):
-        if may_move is not None and "move-forward" in expand([action]) and not may_move(entity):
+        if may_move is not None and moves(action) and not may_move(entity):
             break
         t = time.perf_counter()
         gt = perform(executor.simulator, action)

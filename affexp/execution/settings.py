@@ -117,8 +117,7 @@ class ExecuteSettings:
             return self.goal_looks[goal]
         if self.look_forward_goals is None or goal in self.look_forward_goals:
             return self.look_around
-        first_move = next((i for i, look in enumerate(self.look_around) if "move-forward" in look.split(SEPARATOR)),
-                          len(self.look_around))
+        first_move = next((i for i, look in enumerate(self.look_around) if moves(look)), len(self.look_around))
         return self.look_around[:first_move]
 
     def may_move(self, layout: Any) -> Callable[[np.ndarray], bool] | None:
@@ -137,6 +136,11 @@ class ExecuteSettings:
 
 #: The feature ``look_forward_max_tension`` reads: the load on the magnet, newtons.
 TENSION = "crane.tension"
+
+
+def moves(look: str) -> bool:
+    """Whether a look (an action or several joined by '+') moves the robot forward."""
+    return "move-forward" in look.split(SEPARATOR)
 
 #: What a look may be made of: turning in place, moving on to look from further ahead, or
 #: taking up what is under the magnet (a stack needs a box on the crane: the thesis' figure

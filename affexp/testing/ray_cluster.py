@@ -38,17 +38,16 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-#: Ray's health checks tuned so that a killed node is declared dead in about two seconds
-#: (the defaults take 30 s), and no memory monitor: on a machine shared with other jobs,
-#: Ray would otherwise kill our workers for memory that other processes use.
-NODE_ENV = {"RAY_health_check_period_ms": "500", "RAY_health_check_failure_threshold": "4",
-            "RAY_health_check_initial_delay_ms": "1000", "RAY_memory_monitor_refresh_ms": "0",
-            "RAY_USAGE_STATS_ENABLED": "0"}
 #: Token authentication with a token of this process's own (Ray 2.61 turns it on by default
 #: and a node without a token does not start; older Ray ignores both variables). Nodes get it,
 #: and a driver of the cluster must have it too.
 AUTH_ENV = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": secrets.token_hex(32)}
-NODE_ENV.update(AUTH_ENV)
+#: Ray's health checks tuned so that a killed node is declared dead in about two seconds
+#: (the defaults take 30 s), and no memory monitor: on a machine shared with other jobs,
+#: Ray would otherwise kill our workers for memory that other processes use; and the token.
+NODE_ENV = {"RAY_health_check_period_ms": "500", "RAY_health_check_failure_threshold": "4",
+            "RAY_health_check_initial_delay_ms": "1000", "RAY_memory_monitor_refresh_ms": "0",
+            "RAY_USAGE_STATS_ENABLED": "0", **AUTH_ENV}
 #: Object store per node: Ray's minimum is 75 MB; chunks of a small collection are far smaller.
 OBJECT_STORE_BYTES = 100 * 1024 * 1024
 
