@@ -6,9 +6,13 @@ plan can be read off that scan: the learned effects speak about what is seen. A 
 that finds no plan from where it stands can turn and look again. With
 ``execute.look_around: [turn-left, turn-right+turn-right]`` it turns left and plans from
 the new view; when that finds nothing either, it turns right twice (45 degrees right of
-where it started) and plans once more. The search after a look plans for the goal as it
-stands after the look (:class:`~affexp.execution.replanning.ProgressGoal`: an effect goal
-counts the turn already made). ``execute.look_max_actions`` and ``execute.look_skip_undo``
+where it started) and plans once more. The search after a look plans from the new view
+as from a new start: a look changes what is seen, and an effect goal measured against the
+old view would count an object merely coming into sight as approached (the achieved-effect
+shift of :class:`~affexp.execution.replanning.ProgressGoal` is for replanning mid-plan;
+a replan after the looks counts what was achieved since the last look). The monitor
+judges the end against the start, looks included (:meth:`LookAround.goal`).
+``execute.look_max_actions`` and ``execute.look_skip_undo``
 turn down plans found after a look that are long or start by undoing it (the robot then
 makes the next look): on the benchmark those were most of the plans on scenes with no
 plan (docs/science.md, "Turning to look"). The looks are real actions: they run in the simulator,
@@ -62,9 +66,9 @@ class LookAround:
         return ProgressGoal(goal, self.achieved)  # type: ignore[arg-type]
 
     def replanner(self, replanner: Replanner) -> Replanner:
-        """``replanner`` for an execution that starts after the looks."""
-        achieved = self.achieved
-        return lambda entity, since_look: replanner(entity, achieved + since_look)
+        """``replanner`` for an execution that starts after the looks: its plan was searched
+        from the last view, so a replan counts what was achieved since then."""
+        return replanner
 
     def to_dict(self) -> dict[str, object]:
         """The ``looks`` field of a results line."""
@@ -135,7 +139,7 @@ def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], P
             break
         entity = executor.perceive()
         perceived.append(entity)
-        found = search(entity, entity - start_entity)
+        found = search(entity, np.zeros_like(entity))   # from the new view (module docstring)
         if found.found and not acceptable(found, action, max_actions, skip_undo):
             found = dataclasses.replace(found, found=False, steps=(), total_effect=None, goal_distance=math.inf,
                                         stats={**found.stats, "turned_down": found.actions, "status": "no_plan",

@@ -50,6 +50,16 @@ class ProgressGoal:
     def steps_needed(self, entities: np.ndarray, effects: np.ndarray, *args: Any, **kw: Any) -> np.ndarray:
         return self.goal.steps_needed(entities, self._shift(effects), *args, **kw)
 
+    def deviation(self, entities: np.ndarray, effects: np.ndarray, other_entities: np.ndarray,
+                  other_effects: np.ndarray) -> np.ndarray:
+        return self.goal.deviation(entities, self._shift(effects), other_entities, self._shift(other_effects))
+
+    def on_columns(self, index: np.ndarray) -> "ProgressGoal":
+        """The same progress on compact states: without this the search's compact goal (the
+        default, :mod:`affexp.planning.states`) would be the wrapped goal's, and a replan
+        would forget what was achieved."""
+        return ProgressGoal(self.goal.on_columns(index), self.achieved)
+
 
 def make_replanner(model: Predictor, goal_cfg: Mapping[str, Any], planner_cfg: Any,
                    recorder: Any = None) -> Callable[[np.ndarray, np.ndarray], Plan]:

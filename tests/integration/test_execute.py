@@ -57,6 +57,16 @@ class TranslationCounter:
         return ids, eff
 
 
+class CompactTranslationCounter(TranslationCounter):
+    """The same, saying what it reads and writes: the search then carries compact states
+    (affexp/planning/states.py), as it does for every learned model."""
+
+    def reads(self, action):
+        return np.array([self.t])
+
+    writes = reads
+
+
 def forward_plan(model, entity, n: int) -> Plan:
     steps, e = [], np.asarray(entity, dtype=np.float64)
     for _ in range(n):
@@ -183,8 +193,11 @@ def test_goal_monitor_ignores_what_the_goal_does_not_measure(scripted):
     assert result.monitor == ["ok", "ok", "ok"]
 
 
-def test_replanning_from_the_perceived_entity_keeps_the_achieved_effect(scripted):
+@pytest.mark.parametrize("compact", [False, True])
+def test_replanning_from_the_perceived_entity_keeps_the_achieved_effect(scripted, compact):
     sim, ext, model = scripted
+    if compact:
+        model = CompactTranslationCounter(model.layout)
     goal = {"name": "advance", "effect": [{"feature": "encoder.translation", "target": 1.2, "tolerance": 0.15}]}
     gt, e0 = _start(sim, ext, Scene())
     plan = forward_plan(model, e0, 3)

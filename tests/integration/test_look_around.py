@@ -1,7 +1,8 @@
 """Looking around when no plan is found (``execute.look_around``), in the kinematic world.
 
 A scripted predictor whose turns are known exactly pins down what a look does to the
-search (the goal counts the turn already made) and to the execution (the looks run first
+search (an entity goal sees the turn already made; an effect goal is planned from the new
+view as from a new start) and to the execution (the looks run first
 and are judged with the plan); a model learned in the kinematic world checks the results
 fields through ``evaluate``.
 """
@@ -45,8 +46,11 @@ class RotationCounter:
         return np.floor((e[:, self.i] + eff[:, self.i]) / self.unit + 0.5).astype(int), eff
 
 
-#: Turn left by 135 degrees: three turns, one more than the searches below may plan.
-TURNED = {"name": "turned", "effect": [{"feature": "encoder.rotation", "target": 3 * EIGHTH, "tolerance": 0.1}]}
+#: Face 135 degrees left of the start (the encoders read since the start): three turns, one
+#: more than the searches below may plan.
+TURNED = {"name": "turned", "entity": [{"feature": "encoder.rotation", "target": 3 * EIGHTH, "tolerance": 0.1}]}
+#: Turn left by 135 degrees from where the plan starts.
+TURN_BY = {"name": "turn-by", "effect": [{"feature": "encoder.rotation", "target": 3 * EIGHTH, "tolerance": 0.1}]}
 SHALLOW = {"name": "bfs", "max_depth": 2}
 
 
@@ -77,7 +81,7 @@ def test_a_look_counts_towards_the_goal_and_runs_before_the_plan(scripted):
     executor = Executor(sim, ext, model, "next")
     looked, perceived = look_around(executor, search, e0, ["turn-left"])
     assert looked.actions == ["turn-left"] and looked.search.found
-    assert looked.search.actions == ["turn-left", "turn-left"]  # the look's 45 degrees counted
+    assert looked.search.actions == ["turn-left", "turn-left"]  # the look's 45 degrees seen
     assert looked.achieved[model.i] == pytest.approx(EIGHTH, abs=0.02)
     shown = looked.plan(search(e0, np.zeros_like(e0)), perceived)
     assert shown.actions == ["turn-left"] * 3 and shown.effect_ids[0] == -1
@@ -85,6 +89,16 @@ def test_a_look_counts_towards_the_goal_and_runs_before_the_plan(scripted):
     result = executor.run(looked.search, looked.entity, gt, goal=target, done=looked.steps)
     assert result.execution.actions == ("turn-left",) * 3 and result.monitor == [LOOK, "ok", "ok"]
     assert result.execution.final.robot_pose[2] == pytest.approx(3 * EIGHTH, abs=0.05)  # by ground truth
+
+
+def test_an_effect_goal_is_planned_from_the_view_after_the_look(scripted):
+    sim, ext, model, gt, e0 = scripted
+    looked, _ = look_around(Executor(sim, ext, model, "next"), make_replanner(model, TURN_BY, SHALLOW), e0,
+                            ["turn-left"])
+    # 135 degrees to turn from the new view too: three turns, beyond depth 2
+    assert looked.actions == ["turn-left"] and not looked.search.found
+    assert looked.replanner(make_replanner(model, TURN_BY, {"name": "bfs", "max_depth": 3}))(
+        looked.entity, np.zeros_like(e0)).actions == ["turn-left"] * 3
 
 
 def test_looks_go_on_until_a_search_finds_a_plan_and_stop_there(scripted):
@@ -113,10 +127,10 @@ class Odometer(RotationCounter):
     feature, steps, unit = "encoder.translation", {"move-forward": 0.4}, 0.4
 
 
-def test_a_look_may_move_forward_and_the_goal_counts_the_distance_driven(scripted):
+def test_a_look_may_move_forward_and_the_goal_sees_the_distance_driven(scripted):
     sim, ext, _, gt, e0 = scripted
     model = Odometer(ext.layout_)
-    ahead = {"name": "ahead", "effect": [{"feature": "encoder.translation", "target": 0.8, "tolerance": 0.1}]}
+    ahead = {"name": "ahead", "entity": [{"feature": "encoder.translation", "target": 0.8, "tolerance": 0.1}]}
     search = make_replanner(model, ahead, {"name": "bfs", "max_depth": 1})
     assert not search(e0, np.zeros_like(e0)).found          # two moves: beyond depth 1
     executor = Executor(sim, ext, model, "next")
