@@ -4,15 +4,16 @@ Both ``bfs`` and ``best_first`` take ``max_depth``, the budget (``max_nodes``,
 ``max_memory_mb``), ``batch_size`` and the three switches of
 :mod:`affexp.planning.states` (``compact``, ``prune_noops`` with ``noop_tolerance``,
 ``merge_states`` with ``merge_tolerance``) and the plan check (``min_agreement``,
-``rollouts``, ``max_plans_checked``: :mod:`affexp.planning.plan_check`) and
-``prefer_sequences``, ``skip_reversals`` (:mod:`affexp.planning.canonical`). A plugin planner may subclass
+``rollouts``, ``max_plans_checked``: :mod:`affexp.planning.plan_check`),
+``prefer_sequences``, ``skip_reversals`` (:mod:`affexp.planning.canonical`) and
+``min_last_change`` (:func:`last_change_for`). A plugin planner may subclass
 :class:`BudgetedSearch` to get the same parameters and their one-line config errors.
 """
 
 from __future__ import annotations
 
 import inspect
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -51,6 +52,7 @@ class BudgetedSearch:
     max_plans_checked: int | None
     prefer_sequences: bool | list[str]
     skip_reversals: bool
+    min_last_change: float | dict[str, float] | None
 
     def get_params(self, deep: bool = True) -> dict[str, Any]:
         names = [p for p in inspect.signature(type(self).__init__).parameters if p != "self"]
@@ -72,6 +74,7 @@ class BudgetedSearch:
         check_tolerance(self.merge_tolerance, "merge_tolerance", self.name, MIN_MERGE_TOLERANCE)
         check_agreement(getattr(self, "min_agreement", None), getattr(self, "rollouts", 5), self.name,
                         getattr(self, "max_plans_checked", None))
+        check_last_change(getattr(self, "min_last_change", None), self.name)
 
     def _space(self, model: Predictor, goal: Goal, entity: np.ndarray | None = None) -> SearchSpace:
         """The search's states; with ``min_agreement`` set (and the start ``entity``), the plan
@@ -83,6 +86,7 @@ class BudgetedSearch:
         if prefer or reverse:
             undo = reversals(model, goal.layout, self.noop_tolerance) if reverse else frozenset()
             space.redundant = redundant_steps(model.actions, sequences=prefer, undo=undo)
+        space.min_last_change = last_change_for(getattr(self, "min_last_change", None), getattr(goal, "name", ""))
         if getattr(self, "min_agreement", None) is not None and entity is not None:
             space.check = NeighborRollouts(model, entity, goal, self.rollouts, float(self.min_agreement),
                                            getattr(self, "max_plans_checked", None))
@@ -98,3 +102,33 @@ class BudgetedSearch:
     def _stats(self, space: SearchSpace, budget: bud.NodeBudget) -> dict[str, Any]:
         return {"strategy": self.name, "max_depth": self.max_depth, **space.describe(),
                 "node_budget": budget.nodes, "memory_estimate_mb": round(budget.memory_mb, 1)}
+
+
+def _non_negative(value: Any) -> bool:
+    return not isinstance(value, bool) and isinstance(value, (int, float)) and np.isfinite(value) and value >= 0
+
+
+def check_last_change(value: Any, strategy: str) -> None:
+    """``min_last_change`` is null, a number >= 0, or a mapping of goal names to such numbers."""
+    if value is None or _non_negative(value):
+        return
+    if isinstance(value, Mapping) and all(isinstance(k, str) and _non_negative(v) for k, v in value.items()):
+        return
+    raise ConfigError(f"planner {strategy!r} min_last_change must be null, a number >= 0 or a mapping of goal "
+                      f"names to numbers >= 0 (e.g. {{stack: 1.0}}), got {value!r}")
+
+
+def last_change_for(value: Any, goal_name: str) -> float | None:
+    """The ``min_last_change`` that applies to the goal named ``goal_name`` (None: no rule).
+
+    A plan counts only if its last step changes what the goal measures by at least this
+    many of the goal's scales (:meth:`~affexp.planning.goals.Goal.deviation` between the
+    step's node and its parent). Below 1 the goal cannot tell the two apart: the parent was
+    as good as the plan and was not a plan, so the step only tipped a prediction over the
+    goal's bound. Measured on the stack scenes (docs/science.md, "A last step that changes
+    nothing"): drops after a drop, predicted from a view where the crane had already let
+    go, and drives that bring a single box under the 0.25 m bound.
+    """
+    if isinstance(value, Mapping):
+        value = value.get(goal_name)
+    return None if value is None else float(value)

@@ -64,7 +64,7 @@ class BestFirstSearch(BudgetedSearch):
                  prune_noops: bool = True, noop_tolerance: float = NOOP_TOLERANCE, merge_states: bool = True,
                  merge_tolerance: float = MERGE_TOLERANCE, min_agreement: float | None = None, rollouts: int = 5,
                  max_plans_checked: int | None = None, prefer_sequences: bool | list[str] = False,
-                 skip_reversals: bool = False):
+                 skip_reversals: bool = False, min_last_change: float | dict[str, float] | None = None):
         self.max_depth = max_depth
         self.weight = weight
         self.max_nodes = max_nodes
@@ -80,6 +80,7 @@ class BestFirstSearch(BudgetedSearch):
         self.max_plans_checked = max_plans_checked
         self.prefer_sequences = prefer_sequences
         self.skip_reversals = skip_reversals
+        self.min_last_change = min_last_change
         self._check_params()
 
     def _check_params(self) -> None:

@@ -117,6 +117,12 @@ def expand(space: SearchSpace, tree: SearchTree, parents: np.ndarray, states: np
         del eff
         skip = np.zeros(n, dtype=bool) if after is None else after[:, a]
         sat &= ~skip                         # no plan, and never expanded (below)
+        tipped = None
+        if space.min_last_change is not None and sat.any():
+            # a last step the goal cannot tell from its parent only tipped a prediction over a bound
+            tipped = goal.deviation(nxt, nxt_eff, states, effects) < space.min_last_change
+            if space.check is None:
+                sat &= ~tipped
         if space.check is not None:
             # A step predicted to change nothing does not complete a plan: it adds nothing to
             # the plan without it (which, if it satisfied the goal, was checked one step sooner).
@@ -124,7 +130,9 @@ def expand(space: SearchSpace, tree: SearchTree, parents: np.ndarray, states: np
             rows = np.flatnonzero(sat)
             if rows.size:
                 plans = [[model.actions[i] for i in tree.actions_of(int(parents[r]))] + [action] for r in rows]
-                sat[rows] = space.check.accept(plans)
+                # a tipped plan is turned down by the check, and counts against its budget as
+                # any other plan it turns down (it is one more plan that reached the goal in prediction)
+                sat[rows] = space.check.accept(plans, None if tipped is None else tipped[rows])
         dist = goal.distance(nxt, nxt_eff, action, eids)
         err = goal.error(nxt, nxt_eff, action, eids)
         ids_l.append(tree.add(parents, a, eids, dist, err, sat))

@@ -108,14 +108,19 @@ class NeighborRollouts:
             share[chosen] = np.asarray(sat, dtype=np.float64).reshape(len(chosen), k).mean(axis=1)
         return share
 
-    def accept(self, plans: Sequence[Sequence[str]]) -> np.ndarray:
+    def accept(self, plans: Sequence[Sequence[str]], turned_down: np.ndarray | None = None) -> np.ndarray:
         """``(len(plans),)`` bools: the plans that agree at least ``min_agreement`` (in order, as
-        long as the budget of checks lasts; the rest are turned down unchecked)."""
+        long as the budget of checks lasts; the rest are turned down unchecked). Plans flagged in
+        ``turned_down`` (``planner.min_last_change``) are turned down without a replay but count
+        as checked."""
         room = len(plans) if self.max_plans_checked is None else max(0, self.max_plans_checked - self.checked)
         ok = np.zeros(len(plans), dtype=bool)
         n = min(room, len(plans))
         if n:
-            ok[:n] = self.agreement(plans[:n]) >= self.min_agreement - 1e-12
+            keep = np.ones(n, dtype=bool) if turned_down is None else ~np.asarray(turned_down[:n], dtype=bool)
+            rows = np.flatnonzero(keep)
+            if rows.size:
+                ok[rows] = self.agreement([plans[i] for i in rows]) >= self.min_agreement - 1e-12
         self.checked += n
         self.rejected += int(n - ok[:n].sum())
         self.unchecked += len(plans) - n

@@ -112,6 +112,9 @@ class SearchSpace:
     #: Optional (``A + 1, A``) mask of steps skipped after the parent's last action (last row:
     #: the start): ``planner.prefer_sequences``, :mod:`affexp.planning.canonical`.
     redundant: np.ndarray | None = None
+    #: ``planner.min_last_change`` for this goal (None: off): a goal-satisfying child counts
+    #: only if it differs from its parent by that many of the goal's scales.
+    min_last_change: float | None = None
 
     @property
     def checks_spent(self) -> bool:

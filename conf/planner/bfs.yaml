@@ -70,3 +70,9 @@ prefer_sequences: false
 # is predicted from the entity really seen there, not from a predicted view that lost what
 # the first turn took out of sight (affexp/planning/canonical.py). false: Algorithm 1's tree.
 skip_reversals: false
+# A plan counts only if its last step changes what the goal measures by at least this many of
+# the goal's scales (its tolerance, or 5 % of the feature's maximum change for bounds): below
+# 1 the goal cannot tell the last step's prediction from its parent's, which was no plan, so
+# the step only tipped a prediction over the bound. A number for every goal or a mapping by
+# goal name ({stack: 1.0}); null: no such rule (the thesis). method=affexp sets {stack: 1.0}.
+min_last_change: null
