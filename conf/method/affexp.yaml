@@ -162,3 +162,17 @@ planner:
   # set, seed 0: advance 82 -> 90 %, stack negatives with a plan 15 -> 10 %, right decisions
   # 70.8 -> 72.7 %, nothing lost.
   prefer_sequences: [move-forward+move-forward]
+  # A stack plan counts only if its last step changes what the goal measures by at least one
+  # of the goal's scales (3.5 N of tension, 0.4 m of the cells' mean): below that the goal
+  # cannot tell the step's prediction from its parent's, which was no plan
+  # (affexp/planning/base.py, last_change_for). Stack's false plans ended in such steps: a
+  # drop after a drop, predicted from a view where the crane had already let go (it tipped
+  # the predicted view under the 0.25 m bound, or the rope under 5 N), and drives with an
+  # empty crane that bring a single box under the bound. A step turned down this way counts
+  # against max_plans_checked, as any plan the check turns down. Only stack: its scales are
+  # coarse next to its last steps (a drop lets go of 49-69 N: 14-20 scales), while
+  # approach's last move changes its 0.4 m scale by about one. Full stack-only runs,
+  # 3 seeds per set (2026-12-25): held-out stack 83 -> 85 %, negatives with a plan 15 -> 8 %;
+  # development 80 -> 81 %, 10 -> 7 %; no seed down on either set (docs/science.md, "A last
+  # step that changes nothing").
+  min_last_change: {stack: 1.0}
