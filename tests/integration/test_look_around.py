@@ -1,8 +1,8 @@
 """Looking around when no plan is found (``execute.look_around``), in the kinematic world.
 
 A scripted predictor whose turns are known exactly pins down what a look does to the
-search (an entity goal sees the turn already made; an effect goal is planned from the new
-view as from a new start) and to the execution (the looks run first
+search (an effect goal counts the turn already made, but not what it brought into sight)
+and to the execution (the looks run first
 and are judged with the plan); a model learned in the kinematic world checks the results
 fields through ``evaluate``.
 """
@@ -21,7 +21,7 @@ from affexp.execution.looking import LOOK, look_around
 from affexp.execution.replanning import make_replanner
 from affexp.planning.goals import Goal
 from affexp.stages.evaluate import evaluate
-from affexp.types import ACTIONS, Scene
+from affexp.types import ACTIONS, Scene, SceneObject
 
 from execute_support import CLEAR, KINEMATIC, SMALL_SCAN, compose_cfg, scenario_file
 
@@ -46,11 +46,8 @@ class RotationCounter:
         return np.floor((e[:, self.i] + eff[:, self.i]) / self.unit + 0.5).astype(int), eff
 
 
-#: Face 135 degrees left of the start (the encoders read since the start): three turns, one
-#: more than the searches below may plan.
-TURNED = {"name": "turned", "entity": [{"feature": "encoder.rotation", "target": 3 * EIGHTH, "tolerance": 0.1}]}
-#: Turn left by 135 degrees from where the plan starts.
-TURN_BY = {"name": "turn-by", "effect": [{"feature": "encoder.rotation", "target": 3 * EIGHTH, "tolerance": 0.1}]}
+#: Turn left by 135 degrees: three turns, one more than the searches below may plan.
+TURNED = {"name": "turned", "effect": [{"feature": "encoder.rotation", "target": 3 * EIGHTH, "tolerance": 0.1}]}
 SHALLOW = {"name": "bfs", "max_depth": 2}
 
 
@@ -81,7 +78,7 @@ def test_a_look_counts_towards_the_goal_and_runs_before_the_plan(scripted):
     executor = Executor(sim, ext, model, "next")
     looked, perceived = look_around(executor, search, e0, ["turn-left"])
     assert looked.actions == ["turn-left"] and looked.search.found
-    assert looked.search.actions == ["turn-left", "turn-left"]  # the look's 45 degrees seen
+    assert looked.search.actions == ["turn-left", "turn-left"]  # the look's 45 degrees counted
     assert looked.achieved[model.i] == pytest.approx(EIGHTH, abs=0.02)
     shown = looked.plan(search(e0, np.zeros_like(e0)), perceived)
     assert shown.actions == ["turn-left"] * 3 and shown.effect_ids[0] == -1
@@ -91,14 +88,22 @@ def test_a_look_counts_towards_the_goal_and_runs_before_the_plan(scripted):
     assert result.execution.final.robot_pose[2] == pytest.approx(3 * EIGHTH, abs=0.05)  # by ground truth
 
 
-def test_an_effect_goal_is_planned_from_the_view_after_the_look(scripted):
-    sim, ext, model, gt, e0 = scripted
-    looked, _ = look_around(Executor(sim, ext, model, "next"), make_replanner(model, TURN_BY, SHALLOW), e0,
+def test_a_look_counts_its_motion_but_not_what_it_brought_into_sight(scripted):
+    sim, ext, model, _, _ = scripted
+    # a box beside the robot, behind the scanner's plane: out of the first view, in the next
+    box = SceneObject("box", (0.2, 0.2, 0.2), (0.1, 0.6), mass=6.0)
+    sim.reset(Scene((box,)), seed=0)
+    e0 = ext.transform([sim.observe()])[0]
+    closer = {"name": "closer", "effect": [{"feature": "scan.min", "reduce": "min", "max": -0.5}]}
+    looked, _ = look_around(Executor(sim, ext, model, "next"), make_replanner(model, closer, SHALLOW), e0,
                             ["turn-left"])
-    # 135 degrees to turn from the new view too: three turns, beyond depth 2
-    assert looked.actions == ["turn-left"] and not looked.search.found
-    assert looked.replanner(make_replanner(model, TURN_BY, {"name": "bfs", "max_depth": 3}))(
-        looked.entity, np.zeros_like(e0)).actions == ["turn-left"] * 3
+    goal = Goal.from_config(closer, model.layout)
+    # measured against the first view the box came 0.5 m closer, but nothing moved towards it:
+    # the model predicts no change of the view, so there is no plan, empty or not
+    assert goal.satisfied(looked.entity[None, :], looked.achieved[None, :])[0]
+    assert not looked.search.found
+    assert looked.moved[model.i] == pytest.approx(EIGHTH, abs=0.02)
+    assert not np.any(looked.moved[model.layout.group_mask("scanner")])
 
 
 def test_looks_go_on_until_a_search_finds_a_plan_and_stop_there(scripted):
@@ -127,10 +132,10 @@ class Odometer(RotationCounter):
     feature, steps, unit = "encoder.translation", {"move-forward": 0.4}, 0.4
 
 
-def test_a_look_may_move_forward_and_the_goal_sees_the_distance_driven(scripted):
+def test_a_look_may_move_forward_and_the_goal_counts_the_distance_driven(scripted):
     sim, ext, _, gt, e0 = scripted
     model = Odometer(ext.layout_)
-    ahead = {"name": "ahead", "entity": [{"feature": "encoder.translation", "target": 0.8, "tolerance": 0.1}]}
+    ahead = {"name": "ahead", "effect": [{"feature": "encoder.translation", "target": 0.8, "tolerance": 0.1}]}
     search = make_replanner(model, ahead, {"name": "bfs", "max_depth": 1})
     assert not search(e0, np.zeros_like(e0)).found          # two moves: beyond depth 1
     executor = Executor(sim, ext, model, "next")
