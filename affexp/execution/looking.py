@@ -6,13 +6,9 @@ plan can be read off that scan: the learned effects speak about what is seen. A 
 that finds no plan from where it stands can turn and look again. With
 ``execute.look_around: [turn-left, turn-right+turn-right]`` it turns left and plans from
 the new view; when that finds nothing either, it turns right twice (45 degrees right of
-where it started) and plans once more. The search after a look counts the looks' motion
-towards an effect goal - what they did to the encoders (:class:`~affexp.execution.replanning.
-ProgressGoal`): an advance is judged from where the robot started - but not what they did
-to the view, which a turn changes without bringing anything closer (an approach measured
-against the old view would count an object merely coming into sight). The monitor judges
-the end against the start, looks included (:meth:`LookAround.goal`).
-``execute.look_max_actions`` and ``execute.look_skip_undo``
+where it started) and plans once more. The search after a look plans for the goal as it
+stands after the look (:class:`~affexp.execution.replanning.ProgressGoal`: an effect goal
+counts the turn already made). ``execute.look_max_actions`` and ``execute.look_skip_undo``
 turn down plans found after a look that are long or start by undoing it (the robot then
 makes the next look): on the benchmark those were most of the plans on scenes with no
 plan (docs/science.md, "Turning to look"). The looks are real actions: they run in the simulator,
@@ -51,7 +47,6 @@ class LookAround:
     search: Plan                # the search from ``entity`` (found or not)
     stopped: str = ""           # physics went unstable during a look
     searches: tuple[Plan, ...] = ()   # one per look performed (the last is ``search``)
-    motion: np.ndarray | None = None  # features whose change by the looks counts (the encoders)
 
     @property
     def actions(self) -> list[str]:
@@ -66,16 +61,10 @@ class LookAround:
         """``goal`` as seen from the last view (its effect terms count the looks' effect)."""
         return ProgressGoal(goal, self.achieved)  # type: ignore[arg-type]
 
-    @property
-    def moved(self) -> np.ndarray:
-        """The looks' effect on the features that count towards an effect goal (the
-        encoders: the robot's own motion), zero elsewhere; what the search after them starts with."""
-        return counted(self.achieved, self.motion)
-
     def replanner(self, replanner: Replanner) -> Replanner:
         """``replanner`` for an execution that starts after the looks."""
-        moved = self.moved
-        return lambda entity, since_look: replanner(entity, moved + since_look)
+        achieved = self.achieved
+        return lambda entity, since_look: replanner(entity, achieved + since_look)
 
     def to_dict(self) -> dict[str, object]:
         """The ``looks`` field of a results line."""
@@ -124,17 +113,6 @@ def acceptable(plan: Plan, look: str, max_actions: int | None = None, skip_undo:
     return not (skip_undo and actions and actions[0] == UNDO.get(expand([look])[-1]))
 
 
-def counted(achieved: np.ndarray, motion: np.ndarray | None) -> np.ndarray:
-    """``achieved`` on the ``motion`` features, zero elsewhere (None: nothing counts)."""
-    return np.where(motion, achieved, 0.0) if motion is not None else np.zeros_like(achieved)
-
-
-def motion_features(executor: Executor) -> np.ndarray | None:
-    """The mask of the encoder features in the executor's model, if it has a layout."""
-    layout = getattr(executor.model, "layout", None)
-    return None if layout is None else layout.group_mask("encoders")
-
-
 def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], Plan], start_entity: np.ndarray,
                 looks: Sequence[str], max_actions: int | None = None, skip_undo: bool = False,
                 may_move: Callable[[np.ndarray], bool] | None = None) -> tuple[LookAround, list[np.ndarray]]:
@@ -144,7 +122,6 @@ def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], P
     ``may_move`` says no for the entity perceived then (the looks after it would look from
     where the move would have brought the robot)."""
     start_entity = np.asarray(start_entity, dtype=np.float64)
-    motion = motion_features(executor)
     entity, steps, perceived, searches = start_entity, [], [], []
     stopped = ""
     for k, action in enumerate(looks):
@@ -158,7 +135,7 @@ def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], P
             break
         entity = executor.perceive()
         perceived.append(entity)
-        found = search(entity, counted(entity - start_entity, motion))   # module docstring
+        found = search(entity, entity - start_entity)
         if found.found and not acceptable(found, action, max_actions, skip_undo):
             found = dataclasses.replace(found, found=False, steps=(), total_effect=None, goal_distance=math.inf,
                                         stats={**found.stats, "turned_down": found.actions, "status": "no_plan",
@@ -168,7 +145,7 @@ def look_around(executor: Executor, search: Callable[[np.ndarray, np.ndarray], P
         if found.found:
             break
     last = searches[-1] if searches and not stopped else Plan(False)
-    return LookAround(tuple(steps), start_entity, entity, last, stopped, tuple(searches), motion), perceived
+    return LookAround(tuple(steps), start_entity, entity, last, stopped, tuple(searches)), perceived
 
 
 def replay_looks(executor: Executor, looked: LookAround) -> np.ndarray:

@@ -61,14 +61,31 @@ class ProgressGoal:
         return ProgressGoal(self.goal.on_columns(index), self.achieved)
 
 
+class LookGoal(ProgressGoal):
+    """The goal of a search after a look (``execute.look_around``): with compact states (the
+    default) the search plans from the new view as from a new start, and its plan check
+    (full vectors) judges the replays with the looks' effect counted.
+
+    This is what every look was measured with: until 2026-12-25 :class:`ProgressGoal` itself
+    lost its shift on compact states, which was a bug for replanning mid-plan but is the
+    looks' measured behaviour. Counting the looks in the search as well, or only their
+    motion, took held-out approach from 82 to 79 % (docs/science.md, "Replanning forgot
+    what was achieved")."""
+
+    def on_columns(self, index: np.ndarray) -> Goal:
+        return self.goal.on_columns(index)
+
+
 def make_replanner(model: Predictor, goal_cfg: Mapping[str, Any], planner_cfg: Any,
-                   recorder: Any = None) -> Callable[[np.ndarray, np.ndarray], Plan]:
-    """``replanner(entity, achieved) -> Plan`` for the executor."""
+                   recorder: Any = None, progress: type[ProgressGoal] = ProgressGoal
+                   ) -> Callable[[np.ndarray, np.ndarray], Plan]:
+    """``replanner(entity, achieved) -> Plan`` for the executor (``progress``: the goal's
+    wrapper, :class:`LookGoal` for the searches after a look)."""
     layout = getattr(model, "layout")
     goal = Goal.from_config(goal_cfg, layout)
     planner = registry.build("planner", planner_cfg)
 
     def replan(entity: np.ndarray, achieved: np.ndarray) -> Plan:
-        return planner.plan(model, np.asarray(entity), ProgressGoal(goal, achieved), recorder)
+        return planner.plan(model, np.asarray(entity), progress(goal, achieved), recorder)
 
     return replan

@@ -29,7 +29,7 @@ from affexp.execution.goal_files import GoalConfigs, available_goals
 from affexp.execution.looking import look_around, replay_looks
 from affexp.execution.outcomes import Outcome, SuccessCriteria, judge
 from affexp.execution.recording import ExecutionRecorder
-from affexp.execution.replanning import make_replanner
+from affexp.execution.replanning import LookGoal, make_replanner
 from affexp.execution.report import (format_results_table, grid_figure, is_grid, results_table,
                                      scenarios_figure, step_metrics, summary_metrics)
 from affexp.execution.results import build_result, write_results
@@ -172,7 +172,7 @@ class _Run:
         run_plan, run_entity, run_goal, looked, shown = plan, entity, target, None, plan
         looks = self.settings.looks_for(goal)
         if self.execute and not plan.found and looks:
-            search = make_replanner(self.model, goal_cfg, self.planner_cfg)
+            search = make_replanner(self.model, goal_cfg, self.planner_cfg, progress=LookGoal)
             looked, perceived = look_around(self.executor, search, entity, looks,
                                             max_actions=self.settings.look_max_actions,
                                             skip_undo=self.settings.look_skip_undo,

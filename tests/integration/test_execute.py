@@ -261,7 +261,10 @@ def test_evaluate_sample_plans_writes_every_field_and_logs(kinematic, tmp_path):
         if r["plan_found"]:
             assert r["plan_message"].startswith("plan of")
         elif looks is None or not r["plan_message"].endswith("turned down (execute.look_max_actions, look_skip_undo)"):
-            assert r["plan_message"].startswith(f"no plan within depth {cfg.planner.max_depth}")
+            # every plan up to max_depth tried, or the plan check's budget spent (plans turned
+            # down by planner.min_last_change count against it)
+            assert r["plan_message"].startswith((f"no plan within depth {cfg.planner.max_depth}",
+                                                 "no plan: the first 24 plans"))
         assert r["goal"] in ("advance", "approach", "lift", "stack")
         assert len(r["predicted"]) == len(r["plan"])
         assert r["executed"] == r["plan_found"]

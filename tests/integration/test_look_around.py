@@ -1,8 +1,7 @@
 """Looking around when no plan is found (``execute.look_around``), in the kinematic world.
 
 A scripted predictor whose turns are known exactly pins down what a look does to the
-search (an effect goal counts the turn already made, but not what it brought into sight)
-and to the execution (the looks run first
+search (the goal counts the turn already made) and to the execution (the looks run first
 and are judged with the plan); a model learned in the kinematic world checks the results
 fields through ``evaluate``.
 """
@@ -21,7 +20,7 @@ from affexp.execution.looking import LOOK, look_around
 from affexp.execution.replanning import make_replanner
 from affexp.planning.goals import Goal
 from affexp.stages.evaluate import evaluate
-from affexp.types import ACTIONS, Scene, SceneObject
+from affexp.types import ACTIONS, Scene
 
 from execute_support import CLEAR, KINEMATIC, SMALL_SCAN, compose_cfg, scenario_file
 
@@ -86,24 +85,6 @@ def test_a_look_counts_towards_the_goal_and_runs_before_the_plan(scripted):
     result = executor.run(looked.search, looked.entity, gt, goal=target, done=looked.steps)
     assert result.execution.actions == ("turn-left",) * 3 and result.monitor == [LOOK, "ok", "ok"]
     assert result.execution.final.robot_pose[2] == pytest.approx(3 * EIGHTH, abs=0.05)  # by ground truth
-
-
-def test_a_look_counts_its_motion_but_not_what_it_brought_into_sight(scripted):
-    sim, ext, model, _, _ = scripted
-    # a box beside the robot, behind the scanner's plane: out of the first view, in the next
-    box = SceneObject("box", (0.2, 0.2, 0.2), (0.1, 0.6), mass=6.0)
-    sim.reset(Scene((box,)), seed=0)
-    e0 = ext.transform([sim.observe()])[0]
-    closer = {"name": "closer", "effect": [{"feature": "scan.min", "reduce": "min", "max": -0.5}]}
-    looked, _ = look_around(Executor(sim, ext, model, "next"), make_replanner(model, closer, SHALLOW), e0,
-                            ["turn-left"])
-    goal = Goal.from_config(closer, model.layout)
-    # measured against the first view the box came 0.5 m closer, but nothing moved towards it:
-    # the model predicts no change of the view, so there is no plan, empty or not
-    assert goal.satisfied(looked.entity[None, :], looked.achieved[None, :])[0]
-    assert not looked.search.found
-    assert looked.moved[model.i] == pytest.approx(EIGHTH, abs=0.02)
-    assert not np.any(looked.moved[model.layout.group_mask("scanner")])
 
 
 def test_looks_go_on_until_a_search_finds_a_plan_and_stop_there(scripted):
