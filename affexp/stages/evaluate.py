@@ -29,7 +29,7 @@ from affexp.execution.goal_files import GoalConfigs, available_goals
 from affexp.execution.looking import look_around, replay_looks
 from affexp.execution.outcomes import Outcome, SuccessCriteria, judge
 from affexp.execution.recording import ExecutionRecorder
-from affexp.execution.replanning import LookGoal, make_replanner
+from affexp.execution.replanning import LookGoal, ProgressGoal, make_replanner
 from affexp.execution.report import (format_results_table, grid_figure, is_grid, results_table,
                                      scenarios_figure, step_metrics, summary_metrics)
 from affexp.execution.results import build_result, write_results
@@ -193,7 +193,9 @@ class _Run:
                 baseline = (execution, outcome)
                 if execution.detections:  # otherwise replanning would change nothing
                     start = self._reset(i, scenario, seed, f"{scenario.name} (replanning)")
-                    replanner = make_replanner(self.model, goal_cfg, self.planner_cfg)
+                    # after looks, a replan searches as the looks' searches did (LookGoal)
+                    replanner = make_replanner(self.model, goal_cfg, self.planner_cfg,
+                                               progress=ProgressGoal if looked is None else LookGoal)
                     again = run_entity
                     if looked is not None:   # the same looks again (the simulator is deterministic)
                         again = replay_looks(self.executor, looked)
