@@ -104,18 +104,16 @@ class BudgetedSearch:
                 "node_budget": budget.nodes, "memory_estimate_mb": round(budget.memory_mb, 1)}
 
 
-def _non_negative(value: Any) -> bool:
-    return not isinstance(value, bool) and isinstance(value, (int, float)) and np.isfinite(value) and value >= 0
-
-
 def check_last_change(value: Any, strategy: str) -> None:
     """``min_last_change`` is null, a number >= 0, or a mapping of goal names to such numbers."""
-    if value is None or _non_negative(value):
-        return
-    if isinstance(value, Mapping) and all(isinstance(k, str) and _non_negative(v) for k, v in value.items()):
-        return
-    raise ConfigError(f"planner {strategy!r} min_last_change must be null, a number >= 0 or a mapping of goal "
-                      f"names to numbers >= 0 (e.g. {{stack: 1.0}}), got {value!r}")
+    if isinstance(value, Mapping):
+        for goal, v in value.items():
+            if not isinstance(goal, str):
+                raise ConfigError(f"planner {strategy!r} min_last_change maps goal names to numbers "
+                                  f"(e.g. {{stack: 1.0}}); got the key {goal!r}")
+            check_tolerance(v, f"min_last_change.{goal}", strategy)
+    elif value is not None:
+        check_tolerance(value, "min_last_change", strategy)
 
 
 def last_change_for(value: Any, goal_name: str) -> float | None:
